@@ -1,0 +1,179 @@
+//! Exact save and restore of the whole state, generator included (feature `serde`).
+//!
+//! Format: the magic `RLPF`, a format version (u16, little endian), the
+//! payload length (u64), an FNV-1a 64 checksum of the payload (u64), then the
+//! payload, [postcard](https://docs.rs/postcard) of [`Rlpf`]. A restored
+//! optimiser continues bit-identically. Restoring checks the header, the
+//! checksum and every invariant of the state, so foreign, truncated,
+//! corrupted or wrong-version bytes give [`Error::Decode`] saying which.
+//!
+//! # Example
+//! ```
+//! let mut a = rlpf::Rlpf::new(rlpf::Config::new(&[(0.0, 1.0)]).unwrap().seed(3)).unwrap();
+//! let mut t = [0.0];
+//! for _ in 0..50 {
+//!     a.ask_into(&mut t).unwrap();
+//!     a.tell(&t, t[0] * t[0]).unwrap();
+//! }
+//! let mut b = rlpf::Rlpf::from_bytes(&a.to_bytes()).unwrap();
+//! let (mut x, mut y) = ([0.0], [0.0]);
+//! a.ask_into(&mut x).unwrap();
+//! b.ask_into(&mut y).unwrap();
+//! assert_eq!(x, y);
+//! ```
+
+use alloc::vec::Vec;
+
+use crate::error::{Error, Result};
+use crate::rlpf::Rlpf;
+
+/// The first bytes of every checkpoint.
+pub const MAGIC: [u8; 4] = *b"RLPF";
+/// The format version written by this build.
+pub const FORMAT_VERSION: u16 = 1;
+const HEADER: usize = 4 + 2 + 8 + 8;
+
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+impl Rlpf {
+    /// The whole state as bytes (see the module docs for the format).
+    pub fn to_bytes(&self) -> Vec<u8> {
+        // Serialising plain data into a Vec cannot fail.
+        let payload = postcard::to_allocvec(self).unwrap_or_default();
+        let mut out = Vec::with_capacity(HEADER + payload.len());
+        out.extend_from_slice(&MAGIC);
+        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+        out.extend_from_slice(&fnv1a(&payload).to_le_bytes());
+        out.extend_from_slice(&payload);
+        out
+    }
+
+    /// Restores a state written by [`Rlpf::to_bytes`].
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
+        let err = |reason| Error::Decode { reason };
+        if bytes.len() < 4 || bytes[..4] != MAGIC {
+            return Err(err("not an rlpf checkpoint (bad magic)"));
+        }
+        if bytes.len() < HEADER {
+            return Err(err("truncated header"));
+        }
+        let version = u16::from_le_bytes([bytes[4], bytes[5]]);
+        if version != FORMAT_VERSION {
+            return Err(err(if version > FORMAT_VERSION {
+                "format version is newer than this build reads"
+            } else {
+                "unknown older format version"
+            }));
+        }
+        let word = |at: usize| {
+            let mut w = [0u8; 8];
+            w.copy_from_slice(&bytes[at..at + 8]);
+            u64::from_le_bytes(w)
+        };
+        let (len, sum) = (word(6), word(14));
+        let payload = &bytes[HEADER..];
+        if (payload.len() as u64) < len {
+            return Err(err("truncated payload"));
+        }
+        if (payload.len() as u64) > len {
+            return Err(err("trailing bytes after the payload"));
+        }
+        if fnv1a(payload) != sum {
+            return Err(err("checksum mismatch (corrupted bytes)"));
+        }
+        let state: Rlpf =
+            postcard::from_bytes(payload).map_err(|_| err("payload does not decode"))?;
+        state.check_state()?;
+        Ok(state)
+    }
+
+    /// Writes [`Rlpf::to_bytes`] to `path` atomically: a temporary file in the
+    /// same folder, flushed to disk, then renamed over `path`. A crash leaves
+    /// either the old checkpoint or the new one, never a partial file.
+    #[cfg(feature = "std")]
+    pub fn save<P: AsRef<std::path::Path>>(&self, path: P) -> Result<()> {
+        use std::io::Write;
+        let path = path.as_ref();
+        let io = |e: std::io::Error| Error::Io {
+            reason: alloc::format!("{}: {e}", path.display()),
+        };
+        let mut name = path
+            .file_name()
+            .map(|n| n.to_os_string())
+            .unwrap_or_default();
+        name.push(alloc::format!(".tmp{}", std::process::id()));
+        let tmp = path.with_file_name(name);
+        let result = (|| {
+            let mut f = std::fs::File::create(&tmp)?;
+            f.write_all(&self.to_bytes())?;
+            f.sync_all()?;
+            std::fs::rename(&tmp, path)?;
+            // Persist the rename itself where the platform allows opening folders.
+            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                if let Ok(d) = std::fs::File::open(dir) {
+                    let _ = d.sync_all();
+                }
+            }
+            Ok(())
+        })();
+        if result.is_err() {
+            let _ = std::fs::remove_file(&tmp);
+        }
+        result.map_err(io)
+    }
+
+    /// Reads a checkpoint written by [`Rlpf::save`].
+    #[cfg(feature = "std")]
+    pub fn load<P: AsRef<std::path::Path>>(path: P) -> Result<Self> {
+        let path = path.as_ref();
+        let bytes = std::fs::read(path).map_err(|e| Error::Io {
+            reason: alloc::format!("{}: {e}", path.display()),
+        })?;
+        Self::from_bytes(&bytes)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Config;
+
+    fn trained() -> Rlpf {
+        let mut opt = Rlpf::new(Config::new(&[(0.0, 1.0), (-1.0, 1.0)]).unwrap().seed(5)).unwrap();
+        let mut t = [0.0; 2];
+        for _ in 0..100 {
+            opt.ask_into(&mut t).unwrap();
+            opt.tell(&t, -(t[0] - 0.3).powi(2) - t[1].powi(2)).unwrap();
+        }
+        opt
+    }
+
+    #[test]
+    fn roundtrip_is_exact() {
+        let opt = trained();
+        assert_eq!(Rlpf::from_bytes(&opt.to_bytes()).unwrap(), opt);
+    }
+
+    #[test]
+    fn damaged_bytes_say_what_is_wrong() {
+        let bytes = trained().to_bytes();
+        let reason = |b: &[u8]| match Rlpf::from_bytes(b) {
+            Err(Error::Decode { reason }) => reason,
+            other => panic!("expected a decode error, got {other:?}"),
+        };
+        assert!(reason(b"PK\x03\x04 zip").contains("magic"));
+        assert!(reason(&bytes[..10]).contains("truncated"));
+        assert!(reason(&bytes[..bytes.len() - 1]).contains("truncated"));
+        let mut flipped = bytes.clone();
+        flipped[HEADER + 7] ^= 0x10;
+        assert!(reason(&flipped).contains("checksum"));
+        let mut newer = bytes.clone();
+        newer[4] = 99;
+        assert!(reason(&newer).contains("version"));
+    }
+}

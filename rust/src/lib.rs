@@ -1,0 +1,66 @@
+//! # rlpf — direct policy search reinforcement learning by particle filtering
+//!
+//! RLPF (Borovac & Kormushev, "Direct Policy Search Reinforcement Learning
+//! based on Particle Filtering") searches a box Θ of policy parameters
+//! globally. Every trial becomes a particle ⟨θ, R⟩; each new θ is either drawn
+//! uniformly from Θ (exploration) or taken from a particle chosen in
+//! proportion to g(R), by inverting the prefix-sum CDF of the weights, plus a
+//! decaying noise (exploitation).
+//!
+//! This crate is `#![no_std]` with `alloc`: an embedded loop runs with a fixed
+//! `capacity`, no allocation per trial, and a postcard checkpoint (feature
+//! `serde`). Feature `std` (default) adds atomic file checkpoints.
+//!
+//! | Algorithm 1 | module |
+//! |---|---|
+//! | Θ, line 7 | [`bounds`] |
+//! | S, lines 2, 24–25 | [`particles`] |
+//! | P_explore(n), lines 4–7 | [`schedule`] |
+//! | g, line 11 | [`transform`] |
+//! | h and h⁻¹, lines 10–17 | [`cdf`] |
+//! | ε_n, lines 18–19 | [`noise`] |
+//! | SIR resampling, section 5 | [`resample`] |
+//! | the loop, ask/tell | [`rlpf`](crate::rlpf) |
+//!
+//! # Example
+//! ```
+//! use rlpf::{Config, Rlpf};
+//! let mut opt = Rlpf::new(Config::new(&[(0.0, 5.0)])?.seed(1).n_explore(20))?;
+//! let mut theta = [0.0];
+//! for _ in 0..100 {
+//!     opt.ask_into(&mut theta)?;
+//!     opt.tell(&theta, (theta[0] * 2.7).sin())?;
+//! }
+//! assert!(opt.best().unwrap().1 > 0.99);
+//! # Ok::<(), rlpf::Error>(())
+//! ```
+
+#![no_std]
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+extern crate alloc;
+#[cfg(feature = "std")]
+extern crate std;
+
+pub mod bounds;
+pub mod cdf;
+#[cfg(feature = "serde")]
+pub mod checkpoint;
+pub mod error;
+pub mod noise;
+pub mod particles;
+pub mod resample;
+pub mod rlpf;
+pub mod schedule;
+pub mod transform;
+
+pub use bounds::Bounds;
+pub use cdf::Cdf;
+pub use error::{Error, Result};
+pub use noise::{Boundary, Noise, NoiseKind};
+pub use particles::{Particle, ParticleSet};
+pub use resample::Resampling;
+pub use rlpf::{Config, Rlpf, Variant};
+pub use schedule::Schedule;
+pub use transform::Transform;

@@ -1,0 +1,208 @@
+//! The exploitation noise of Algorithm 1, lines 18–19:
+//! `θ_n = θ_k + ε_n`, `ε_n = ε0 · λ^(n−L−1)` per dimension.
+//!
+//! L is the length of the initial exploration phase (`n_explore`); the
+//! exponent is clamped at 0, so a schedule that exploits during the first L
+//! trials uses ε0 itself rather than a noise larger than ε0. The noise is
+//! Gaussian with standard deviation ε_n (the default) or uniform on
+//! [−ε_n, ε_n]. A perturbed θ that leaves Θ is brought back by the
+//! [`Boundary`] rule.
+//!
+//! # Example
+//! ```
+//! use rlpf::{Noise, NoiseKind};
+//! let noise = Noise::new(NoiseKind::Gaussian, vec![2.0], 0.5).unwrap();
+//! assert_eq!(noise.scale(0, 11, 10), 2.0); // n = L + 1: ε0
+//! assert_eq!(noise.scale(0, 13, 10), 0.5); // two decays later
+//! ```
+
+use alloc::vec::Vec;
+use rand::{Rng, RngExt};
+use rand_distr::StandardNormal;
+
+use crate::bounds::Bounds;
+use crate::error::{Error, Result};
+
+/// The distribution of the noise before scaling by ε_n.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum NoiseKind {
+    /// ε_n · N(0, 1).
+    #[default]
+    Gaussian,
+    /// ε_n · U(−1, 1).
+    Uniform,
+}
+
+/// What to do with a perturbed component that falls outside Θ.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum Boundary {
+    /// Clamp to the nearest bound (mass piles up on the boundary).
+    Clip,
+    /// Mirror at the bounds, folding any overshoot back into Θ.
+    #[default]
+    Reflect,
+    /// Draw that component's noise again, up to 16 times, then clip.
+    Resample,
+}
+
+const RESAMPLE_TRIES: usize = 16;
+
+/// The noise of lines 18–19: kind, ε0 per dimension and decay λ.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Noise {
+    kind: NoiseKind,
+    eps0: Vec<f64>,
+    decay: f64,
+}
+
+impl Noise {
+    /// Validates ε0 (finite, > 0, one per dimension) and λ in (0, 1].
+    pub fn new(kind: NoiseKind, eps0: Vec<f64>, decay: f64) -> Result<Self> {
+        for &e in &eps0 {
+            if !(e.is_finite() && e > 0.0) {
+                return Err(Error::InvalidOption {
+                    name: "eps0",
+                    value: e,
+                    expected: "finite and > 0",
+                });
+            }
+        }
+        if !(decay > 0.0 && decay <= 1.0) {
+            return Err(Error::InvalidOption {
+                name: "decay",
+                value: decay,
+                expected: "in (0, 1]",
+            });
+        }
+        Ok(Noise { kind, eps0, decay })
+    }
+
+    /// The noise kind.
+    pub fn kind(&self) -> NoiseKind {
+        self.kind
+    }
+
+    /// ε0 per dimension.
+    pub fn eps0(&self) -> &[f64] {
+        &self.eps0
+    }
+
+    /// λ.
+    pub fn decay(&self) -> f64 {
+        self.decay
+    }
+
+    /// ε_n in dimension `j` for trial `n` with an initial phase of `l` trials.
+    pub fn scale(&self, j: usize, n: u64, l: u64) -> f64 {
+        self.eps0[j] * self.factor(n, l)
+    }
+
+    /// λ^max(0, n−L−1).
+    fn factor(&self, n: u64, l: u64) -> f64 {
+        let k = n.saturating_sub(l).saturating_sub(1);
+        if self.decay == 1.0 {
+            1.0
+        } else {
+            libm::pow(self.decay, k as f64)
+        }
+    }
+
+    fn draw<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
+        match self.kind {
+            NoiseKind::Gaussian => rng.sample(StandardNormal),
+            NoiseKind::Uniform => 2.0 * rng.random::<f64>() - 1.0,
+        }
+    }
+
+    /// Line 19: writes `parent + ε_n` into `out`, kept inside `bounds`.
+    pub(crate) fn perturb<R: Rng + ?Sized>(
+        &self,
+        rng: &mut R,
+        parent: &[f64],
+        out: &mut [f64],
+        n: u64,
+        l: u64,
+        bounds: &Bounds,
+        boundary: Boundary,
+    ) {
+        let f = self.factor(n, l);
+        for (j, (o, &p)) in out.iter_mut().zip(parent).enumerate() {
+            let (lo, hi, eps) = (bounds.low()[j], bounds.high()[j], self.eps0[j] * f);
+            let mut x = p + eps * self.draw(rng);
+            if boundary == Boundary::Resample {
+                for _ in 0..RESAMPLE_TRIES {
+                    if x >= lo && x <= hi {
+                        break;
+                    }
+                    x = p + eps * self.draw(rng);
+                }
+            } else if boundary == Boundary::Reflect && !(x >= lo && x <= hi) {
+                x = reflect(x, lo, hi);
+            }
+            // Clip last in every mode: it also absorbs rounding at the bounds.
+            *o = x.clamp(lo, hi);
+        }
+    }
+}
+
+/// Folds x into [lo, hi] by mirroring at both ends (period 2·(hi − lo)).
+fn reflect(x: f64, lo: f64, hi: f64) -> f64 {
+    let w = hi - lo;
+    let y = libm::fmod(x - lo, 2.0 * w);
+    let y = if y < 0.0 { y + 2.0 * w } else { y };
+    if y > w {
+        lo + (2.0 * w - y)
+    } else {
+        lo + y
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    #[test]
+    fn validates_eps0_and_decay() {
+        assert!(Noise::new(NoiseKind::Gaussian, alloc::vec![0.0], 1.0).is_err());
+        assert!(Noise::new(NoiseKind::Gaussian, alloc::vec![f64::NAN], 1.0).is_err());
+        assert!(Noise::new(NoiseKind::Gaussian, alloc::vec![1.0], 0.0).is_err());
+        assert!(Noise::new(NoiseKind::Gaussian, alloc::vec![1.0], 1.5).is_err());
+    }
+
+    #[test]
+    fn decay_follows_the_paper() {
+        let n = Noise::new(NoiseKind::Gaussian, alloc::vec![4.0], 0.5).unwrap();
+        assert_eq!(n.scale(0, 1, 10), 4.0); // clamped before the phase ends
+        assert_eq!(n.scale(0, 11, 10), 4.0);
+        assert_eq!(n.scale(0, 12, 10), 2.0);
+    }
+
+    #[test]
+    fn reflect_folds_into_the_box() {
+        assert_eq!(reflect(1.5, 0.0, 1.0), 0.5);
+        assert_eq!(reflect(-0.25, 0.0, 1.0), 0.25);
+        assert!((reflect(7.3, 0.0, 1.0) - 0.7).abs() < 1e-12);
+        assert!((reflect(-7.3, 0.0, 1.0) - 0.7).abs() < 1e-12);
+    }
+
+    #[test]
+    fn every_boundary_mode_stays_inside() {
+        let b = Bounds::new(&[(0.0, 1.0), (-1e-9, 1e-9)]).unwrap();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+        for kind in [NoiseKind::Gaussian, NoiseKind::Uniform] {
+            let noise = Noise::new(kind, alloc::vec![10.0, 1e-3], 1.0).unwrap();
+            for mode in [Boundary::Clip, Boundary::Reflect, Boundary::Resample] {
+                let mut out = [0.0; 2];
+                for _ in 0..2000 {
+                    noise.perturb(&mut rng, &[1.0, 0.0], &mut out, 5, 0, &b, mode);
+                    assert!(b.contains(&out), "{mode:?}: {out:?}");
+                }
+            }
+        }
+    }
+}
