@@ -92,39 +92,10 @@ impl Rlpf {
         Ok(state)
     }
 
-    /// Writes [`Rlpf::to_bytes`] to `path` atomically: a temporary file in the
-    /// same folder, flushed to disk, then renamed over `path`. A crash leaves
-    /// either the old checkpoint or the new one, never a partial file.
+    /// Writes [`Rlpf::to_bytes`] to `path` atomically, see [`write_atomic`].
     #[cfg(feature = "std")]
     pub fn save<P: AsRef<std::path::Path>>(&self, path: P) -> Result<()> {
-        use std::io::Write;
-        let path = path.as_ref();
-        let io = |e: std::io::Error| Error::Io {
-            reason: alloc::format!("{}: {e}", path.display()),
-        };
-        let mut name = path
-            .file_name()
-            .map(|n| n.to_os_string())
-            .unwrap_or_default();
-        name.push(alloc::format!(".tmp{}", std::process::id()));
-        let tmp = path.with_file_name(name);
-        let result = (|| {
-            let mut f = std::fs::File::create(&tmp)?;
-            f.write_all(&self.to_bytes())?;
-            f.sync_all()?;
-            std::fs::rename(&tmp, path)?;
-            // Persist the rename itself where the platform allows opening folders.
-            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-                if let Ok(d) = std::fs::File::open(dir) {
-                    let _ = d.sync_all();
-                }
-            }
-            Ok(())
-        })();
-        if result.is_err() {
-            let _ = std::fs::remove_file(&tmp);
-        }
-        result.map_err(io)
+        write_atomic(path.as_ref(), &self.to_bytes())
     }
 
     /// Reads a checkpoint written by [`Rlpf::save`].
@@ -136,6 +107,39 @@ impl Rlpf {
         })?;
         Self::from_bytes(&bytes)
     }
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file in the same
+/// folder, flushed to disk, then renamed over `path`. A crash leaves either
+/// the old file or the new one, never a partial file.
+#[cfg(feature = "std")]
+pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
+    use std::io::Write;
+    let mut name = path
+        .file_name()
+        .map(|n| n.to_os_string())
+        .unwrap_or_default();
+    name.push(alloc::format!(".tmp{}", std::process::id()));
+    let tmp = path.with_file_name(name);
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)?;
+        // Persist the rename itself where the platform allows opening folders.
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            if let Ok(d) = std::fs::File::open(dir) {
+                let _ = d.sync_all();
+            }
+        }
+        Ok(())
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result.map_err(|e: std::io::Error| Error::Io {
+        reason: alloc::format!("{}: {e}", path.display()),
+    })
 }
 
 #[cfg(test)]
@@ -175,5 +179,17 @@ mod tests {
         let mut newer = bytes.clone();
         newer[4] = 99;
         assert!(reason(&newer).contains("version"));
+    }
+
+    #[cfg(feature = "std")]
+    #[test]
+    fn save_and_load_a_file() {
+        let opt = trained();
+        let path =
+            std::env::temp_dir().join(alloc::format!("rlpf-unit-{}.ckpt", std::process::id()));
+        opt.save(&path).unwrap();
+        assert_eq!(Rlpf::load(&path).unwrap(), opt);
+        std::fs::remove_file(&path).unwrap();
+        assert!(matches!(Rlpf::load(&path), Err(Error::Io { .. })));
     }
 }

@@ -180,6 +180,16 @@ impl Config {
         &self.bounds
     }
 
+    /// The seed.
+    pub fn seed_value(&self) -> u64 {
+        self.seed
+    }
+
+    /// The boundary handling.
+    pub fn boundary_kind(&self) -> Boundary {
+        self.boundary
+    }
+
     /// L in use.
     pub fn initial_length(&self) -> u64 {
         self.n_explore.unwrap_or(10 * self.bounds.dim() as u64)
@@ -546,45 +556,18 @@ impl Rlpf {
         self.tell_all(thetas, rewards, Some(weights), true)
     }
 
-    fn tell_all(
-        &mut self,
-        thetas: &[f64],
-        rewards: &[f64],
-        weights: Option<&[f64]>,
-        batch: bool,
-    ) -> Result<()> {
+    /// Checks θ rows and rewards as `tell_batch` would (lengths, bounds,
+    /// finiteness), without changing anything. Lets a caller validate before
+    /// computing external weights.
+    pub fn check_tell(&self, thetas: &[f64], rewards: &[f64]) -> Result<()> {
+        self.check_inputs(thetas, rewards, true)
+    }
+
+    fn check_inputs(&self, thetas: &[f64], rewards: &[f64], batch: bool) -> Result<()> {
         let d = self.dim();
-        let m = rewards.len();
-        let external = self.config.transform == Transform::External;
-        if external != weights.is_some() {
-            return Err(Error::Unsupported {
-                what: if external {
-                    "tell with an external transform"
-                } else {
-                    "tell_weighted"
-                },
-                needs: if external {
-                    "tell_weighted"
-                } else {
-                    "the external transform"
-                },
-            });
-        }
-        self.check_len(
-            if batch { "thetas" } else { "theta" },
-            thetas.len(),
-            m.saturating_mul(d),
-        )?;
-        if let Some(w) = weights {
-            self.check_len("weights", w.len(), m)?;
-        }
-        if m == 0 {
-            return Ok(());
-        }
+        let what = if batch { "thetas" } else { "theta" };
+        self.check_len(what, thetas.len(), rewards.len().saturating_mul(d))?;
         let pos = |i: usize| if batch { Some(i) } else { None };
-        // Validate everything against a copy of the weighting before changing anything.
-        let mut weighting = self.weighting;
-        let mut rebuild = false;
         for (i, (theta, &r)) in thetas.chunks_exact(d).zip(rewards).enumerate() {
             self.config.bounds.check(pos(i), theta)?;
             if !r.is_finite() {
@@ -593,13 +576,50 @@ impl Rlpf {
                     value: r,
                 });
             }
-            let r = self.user(r);
-            rebuild |= weighting.observe(r);
+        }
+        Ok(())
+    }
+
+    fn tell_all(
+        &mut self,
+        thetas: &[f64],
+        rewards: &[f64],
+        weights: Option<&[f64]>,
+        batch: bool,
+    ) -> Result<()> {
+        let m = rewards.len();
+        let external = self.config.transform == Transform::External;
+        if external != weights.is_some() {
+            return Err(if external {
+                Error::Unsupported {
+                    what: "tell with an external transform",
+                    needs: "tell_weighted",
+                }
+            } else {
+                Error::Unsupported {
+                    what: "tell_weighted",
+                    needs: "the external transform",
+                }
+            });
+        }
+        self.check_inputs(thetas, rewards, batch)?;
+        if let Some(w) = weights {
+            self.check_len("weights", w.len(), m)?;
+        }
+        if m == 0 {
+            return Ok(());
+        }
+        let pos = |i: usize| if batch { Some(i) } else { None };
+        // Validate the weights against a copy of the weighting before changing anything.
+        let mut weighting = self.weighting;
+        let mut rebuild = false;
+        for (i, &r) in rewards.iter().enumerate() {
+            rebuild |= weighting.observe(self.user(r));
             if let Some(w) = weights {
                 if !(w[i].is_finite() && w[i] > 0.0) {
                     return Err(Error::InvalidWeight {
                         index: pos(i),
-                        reward: self.user(r),
+                        reward: r,
                         weight: w[i],
                     });
                 }
@@ -637,6 +657,7 @@ impl Rlpf {
             });
         }
         // Commit.
+        let d = self.dim();
         self.weighting = weighting;
         let sir = matches!(self.config.variant, Variant::Sir { .. });
         for (i, (theta, &r)) in thetas.chunks_exact(d).zip(rewards).enumerate() {

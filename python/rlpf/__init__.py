@@ -1,0 +1,55 @@
+"""rlpf: global direct policy search by particle filtering.
+
+RLPF (Borovac & Kormushev, "Direct Policy Search Reinforcement Learning
+based on Particle Filtering") treats the reward landscape R(θ) over a box Θ
+of policy parameters as an unnormalised density and samples it with a
+particle filter. Every trial becomes a particle; a new θ is drawn uniformly
+from Θ (exploration) or from a particle picked in proportion to g(R) plus a
+decaying noise (exploitation). The algorithm runs in a Rust core; this
+package is its ask/tell front end.
+
+>>> import rlpf
+>>> from rlpf.problems import paper_2d, PAPER_2D_BOUNDS
+>>> opt = rlpf.RLPF(PAPER_2D_BOUNDS, seed=0, n_explore=400)
+>>> for _ in range(2000):
+...     theta = opt.ask()
+...     opt.tell(theta, paper_2d(theta))
+>>> bool(opt.best[1] > 999.0)
+True
+
+Options of ``RLPF(bounds, *, ...)`` and their defaults (the paper gives none
+for ε0, λ, g or P_explore after the initial phase; see the README):
+
+- ``seed=None``: int >= 0; None draws one from the OS (read it back as ``opt.seed``).
+- ``n_explore=None``: L, the initial phase of pure exploration; None is 10·d.
+- ``p_explore=0.1``: P_explore after the initial phase; or a callable
+  ``n -> probability`` (slower: one Python call per ask); or a tuple
+  ``("constant", p)``, ``("initial", floor)``, ``("linear", floor, over)``,
+  ``("exponential", floor, rate)``.
+- ``eps0=None``: noise scale in parameter units, scalar or per dimension;
+  None is 5% of each dimension's width.
+- ``decay=0.999``: λ in ε_n = ε0·λ^(n−L−1).
+- ``transform="exp"``: g, one of "identity" (g = R, needs R > 0), "shift"
+  (R − min R + 1% of the spread), "power" ((1 + R)^power for R >= 0),
+  "exp" (exp(β(R − max R))), or a callable reward -> weight > 0 (slower). The
+  callable receives rewards in the maximised sense (−cost when maximize=False).
+- ``beta=5.0``, ``relative_beta=True``: β of "exp"; relative means
+  β = beta / (reward spread), which makes the default scale-free.
+- ``power=2.0``: the exponent of "power" (the paper's (1 + R)²).
+- ``variant="sis"``: the paper's SIS, or "sir" with resampling.
+- ``resampling="systematic"``: "multinomial", "stratified", "systematic",
+  "residual" (SIR resampling and the parents of ``ask(n)``).
+- ``capacity=None``: SIR only; on reaching it the set is resampled to half.
+- ``ess_threshold=0.5``: SIR resamples when ESS < ess_threshold·n.
+- ``boundary="reflect"``: "clip", "reflect" or "resample" for noisy θ outside Θ.
+- ``noise="gaussian"``: or "uniform".
+- ``maximize=True``: False minimises costs; rewards and best are then costs.
+"""
+
+from __future__ import annotations
+
+from . import problems
+from ._rlpf import FORMAT_VERSION, RLPF, __version__
+from .optimize import OptimizeResult, optimize
+
+__all__ = ["FORMAT_VERSION", "RLPF", "OptimizeResult", "__version__", "optimize", "problems"]
