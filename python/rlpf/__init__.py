@@ -33,7 +33,7 @@ for ε0, λ, g or P_explore after the initial phase; see the README):
   (R − min R + 1% of the spread), "power" ((1 + R)^power for R >= 0),
   "exp" (exp(β(R − max R))), or a callable reward -> weight > 0 (slower). The
   callable receives rewards in the maximised sense (−cost when maximize=False).
-- ``beta=5.0``, ``relative_beta=True``: β of "exp"; relative means
+- ``beta=10.0``, ``relative_beta=True``: β of "exp"; relative means
   β = beta / (reward spread), which makes the default scale-free.
 - ``power=2.0``: the exponent of "power" (the paper's (1 + R)²).
 - ``variant="sis"``: the paper's SIS, or "sir" with resampling.

@@ -143,7 +143,7 @@ impl Config {
         self
     }
 
-    /// g (default [`Transform::Exp`] with relative β = 5).
+    /// g (default [`Transform::Exp`] with relative β = 10).
     pub fn transform(mut self, t: Transform) -> Self {
         self.transform = t;
         self

@@ -22,7 +22,7 @@
 //!   `(1 + R)^p` exactly;
 //! - `Exp` with `relative = true` (the scale-free default): β = beta / spread,
 //!   the spread taken at the last rebuild, so the best particle outweighs the
-//!   worst by about e^beta whatever the reward units; the exponent is clamped
+//!   worst by about e^beta (e^10 by default) whatever the reward units; the exponent is clamped
 //!   to ≥ −700 so that huge or tiny rewards never underflow a weight to 0;
 //! - a weight that would still be non-finite or ≤ 0 (identity on R ≤ 0, a
 //!   power of a huge reward, a sum that overflows) rejects the tell with
@@ -94,6 +94,11 @@ impl Transform {
         }
     }
 }
+
+/// The default β of the relative exponential transform: the best particle
+/// outweighs the worst by about e^10 (chosen on the paper's 2D problem, where
+/// it gives more above-threshold alternatives than β = 2 or 5; see the README).
+pub const DEFAULT_BETA: f64 = 10.0;
 
 // Exponents above this rebase the exponential's reference (e^64 leaves room
 // for 2^900 particles before the prefix sums could overflow).

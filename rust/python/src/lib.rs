@@ -229,7 +229,7 @@ impl PyRlpf {
     #[new]
     #[pyo3(signature = (
         bounds, *, seed=None, n_explore=None, p_explore=None, eps0=None, decay=rlpf::rlpf::DEFAULT_DECAY,
-        transform=None, beta=5.0, relative_beta=true, power=2.0, variant="sis", resampling="systematic",
+        transform=None, beta=rlpf::transform::DEFAULT_BETA, relative_beta=true, power=2.0, variant="sis", resampling="systematic",
         capacity=None, ess_threshold=0.5, boundary="reflect", noise="gaussian", maximize=true
     ))]
     #[allow(clippy::too_many_arguments)]

@@ -1,0 +1,223 @@
+//! Property tests of the core crate: the CDF against a linear scan, the
+//! shift identity, unbiased resampling, determinism and exact restore.
+
+use proptest::prelude::*;
+use rand::SeedableRng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use rlpf::{Cdf, Config, Resampling, Rlpf, Transform, Variant};
+
+/// The paper's lines 10–17, literally: normalise, accumulate, scan.
+fn linear_scan(w: &[f64], z: f64) -> usize {
+    let total: f64 = w.iter().sum();
+    let mut h = 0.0;
+    for (i, &x) in w.iter().enumerate() {
+        h += x / total;
+        if h >= z {
+            return i;
+        }
+    }
+    w.len() - 1
+}
+
+fn reward(theta: &[f64]) -> f64 {
+    1000.0 - f64::min((theta[0] + 25.0).abs(), (theta[0] - 25.0).abs()).powi(2)
+}
+
+fn run(opt: &mut Rlpf, trials: usize) -> Vec<f64> {
+    let mut asks = Vec::new();
+    let mut theta = vec![0.0; opt.dim()];
+    for _ in 0..trials {
+        opt.ask_into(&mut theta).unwrap();
+        asks.extend_from_slice(&theta);
+        opt.tell(&theta, reward(&theta)).unwrap();
+    }
+    asks
+}
+
+fn config(seed: u64, sir: bool) -> Config {
+    let cfg = Config::new(&[(-50.0, 50.0), (-50.0, 50.0)])
+        .unwrap()
+        .seed(seed)
+        .n_explore(50);
+    if sir {
+        cfg.variant(Variant::Sir {
+            resampling: Resampling::Systematic,
+            ess_threshold: 0.5,
+        })
+        .capacity(64)
+    } else {
+        cfg
+    }
+}
+
+proptest! {
+    #[test]
+    fn cdf_inversion_matches_linear_scan(
+        w in prop::collection::vec(1e-3f64..1e3, 1..200),
+        zs in prop::collection::vec(0.0f64..1.0, 1..50),
+    ) {
+        let mut cdf = Cdf::new();
+        w.iter().for_each(|&x| cdf.push(x));
+        for z in zs {
+            let (fast, slow) = (cdf.invert(z), linear_scan(&w, z));
+            // Normalising first (the scan) and scaling the target (the CDF) round
+            // differently; they may differ only where z sits on a boundary.
+            if fast != slow {
+                let h = |k: usize| w[..k].iter().sum::<f64>() / w.iter().sum::<f64>();
+                let edge = h(fast.max(slow));
+                prop_assert!((edge - z).abs() < 1e-9, "z = {z}: {fast} vs {slow}");
+            }
+        }
+    }
+
+    #[test]
+    fn shift_weights_are_reward_minus_running_min(
+        rewards in prop::collection::vec(-1e6f64..1e6, 2..100),
+    ) {
+        let cfg = Config::new(&[(0.0, 1.0)]).unwrap().transform(Transform::Shift);
+        let mut opt = Rlpf::new(cfg).unwrap();
+        for &r in &rewards {
+            opt.tell(&[0.5], r).unwrap();
+        }
+        let min = rewards.iter().cloned().fold(f64::INFINITY, f64::min);
+        let max = rewards.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let delta = 0.01 * (max - min);
+        let total: f64 = rewards.iter().map(|r| r - min + delta).sum();
+        for (i, &r) in rewards.iter().enumerate() {
+            let want = (r - min + delta) / total;
+            let got = opt.weight(i) / opt.cdf().total();
+            prop_assert!((got - want).abs() < 1e-9, "{i}: {got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn same_seed_same_asks(seed in 0u64..1000, sir in any::<bool>()) {
+        let a = run(&mut Rlpf::new(config(seed, sir)).unwrap(), 300);
+        let b = run(&mut Rlpf::new(config(seed, sir)).unwrap(), 300);
+        prop_assert_eq!(a, b);
+    }
+
+    #[test]
+    fn restore_continues_bit_identically(seed in 0u64..1000, split in 0usize..300, sir in any::<bool>()) {
+        let mut a = Rlpf::new(config(seed, sir)).unwrap();
+        run(&mut a, split);
+        let mut b = Rlpf::from_bytes(&a.to_bytes()).unwrap();
+        prop_assert_eq!(&a, &b);
+        prop_assert_eq!(run(&mut a, 100), run(&mut b, 100));
+    }
+}
+
+#[test]
+fn resampling_schemes_are_unbiased() {
+    let w = [0.05, 1.0, 0.3, 2.5, 0.15, 1.0];
+    let total: f64 = w.iter().sum();
+    let mut cdf = Cdf::new();
+    w.iter().for_each(|&x| cdf.push(x));
+    let (m, reps) = (10, 20_000);
+    for scheme in [
+        Resampling::Multinomial,
+        Resampling::Stratified,
+        Resampling::Systematic,
+        Resampling::Residual,
+    ] {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(42);
+        let mut counts = [0u64; 6];
+        let mut out = Vec::new();
+        for _ in 0..reps {
+            out.clear();
+            scheme.draw(&cdf, m, &mut rng, &mut out);
+            assert_eq!(out.len(), m);
+            out.iter().for_each(|&i| counts[i] += 1);
+        }
+        for (i, &c) in counts.iter().enumerate() {
+            let expected = m as f64 * w[i] / total;
+            let mean = c as f64 / reps as f64;
+            // Multinomial's count variance is m·w(1−w) ≤ 2.5, so its mean over
+            // 20 000 repeats has sd ≤ 0.011; 0.05 is over four sd.
+            assert!(
+                (mean - expected).abs() < 0.05,
+                "{scheme:?} particle {i}: {mean} vs {expected}"
+            );
+        }
+    }
+}
+
+#[test]
+fn capacity_bounds_the_set_and_keeps_the_best() {
+    let mut opt = Rlpf::new(config(3, true)).unwrap();
+    let mut theta = [0.0; 2];
+    let mut best = f64::NEG_INFINITY;
+    for _ in 0..5000 {
+        opt.ask_into(&mut theta).unwrap();
+        let r = reward(&theta);
+        best = best.max(r);
+        opt.tell(&theta, r).unwrap();
+        assert!(opt.len() <= 64);
+    }
+    assert!(opt.resamplings() > 0);
+    assert_eq!(opt.best().unwrap().1, best);
+    assert!(best > 999.0);
+}
+
+#[test]
+fn sis_batch_ask_equals_single_asks() {
+    let mut a = Rlpf::new(config(11, false)).unwrap();
+    let mut b = Rlpf::new(config(11, false)).unwrap();
+    run(&mut a, 100);
+    run(&mut b, 100);
+    let mut batch = vec![0.0; 2 * 16];
+    a.ask_batch_into(&mut batch, 16).unwrap();
+    let singles: Vec<f64> = (0..16)
+        .flat_map(|_| {
+            let mut t = [0.0; 2];
+            b.ask_into(&mut t).unwrap();
+            t
+        })
+        .collect();
+    assert_eq!(batch, singles);
+}
+
+#[test]
+fn rejected_batch_changes_nothing() {
+    let mut opt = Rlpf::new(config(5, false)).unwrap();
+    run(&mut opt, 100);
+    let before = opt.clone();
+    let thetas = [0.0, 0.0, 1.0, 1.0, 2.0, 2.0];
+    assert!(opt.tell_batch(&thetas, &[1.0, f64::NAN, 3.0]).is_err());
+    assert!(opt.tell_batch(&[0.0, 0.0, 99.0, 0.0], &[1.0, 2.0]).is_err());
+    assert!(opt.tell_batch(&thetas, &[1.0, 2.0]).is_err());
+    assert_eq!(opt, before);
+}
+
+#[test]
+fn identity_rejects_non_positive_rewards() {
+    let cfg = Config::new(&[(0.0, 1.0)])
+        .unwrap()
+        .transform(Transform::Identity);
+    let mut opt = Rlpf::new(cfg).unwrap();
+    opt.tell(&[0.5], 2.0).unwrap();
+    let err = opt.tell(&[0.5], -1.0).unwrap_err();
+    assert!(err.to_string().contains("must be finite and > 0"), "{err}");
+    assert_eq!(opt.len(), 1);
+}
+
+#[test]
+fn grs_when_p_explore_is_one() {
+    use rlpf::Schedule;
+    let cfg = Config::new(&[(0.0, 10.0)])
+        .unwrap()
+        .seed(1)
+        .schedule(Schedule::Constant(1.0));
+    let mut opt = Rlpf::new(cfg).unwrap();
+    let mut hist = [0usize; 10];
+    let mut t = [0.0];
+    for _ in 0..20_000 {
+        opt.ask_into(&mut t).unwrap();
+        // Rewards concentrated near 9.5 would attract exploitation; GRS ignores them.
+        opt.tell(&t, if t[0] > 9.0 { 100.0 } else { 0.0 }).unwrap();
+        hist[t[0] as usize] += 1;
+    }
+    for &h in &hist {
+        assert!((h as f64 - 2000.0).abs() < 200.0, "{hist:?}");
+    }
+}
