@@ -278,6 +278,7 @@ pub struct Rlpf {
     effective: Vec<f64>,
     cdf: Cdf,
     weighting: Weighting,
+    #[cfg_attr(feature = "serde", serde(with = "rng_state"))]
     rng: Xoshiro256PlusPlus,
     trials: u64,
     told: u64,
@@ -834,6 +835,23 @@ impl Rlpf {
             return bad("CDF total is not positive");
         }
         Ok(())
+    }
+}
+
+/// The generator as its 32 state bytes, which `from_seed` restores exactly
+/// (rand_xoshiro's own serde support would pull in serde's std feature).
+#[cfg(feature = "serde")]
+mod rng_state {
+    use rand::SeedableRng;
+    use rand_xoshiro::Xoshiro256PlusPlus;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer>(rng: &Xoshiro256PlusPlus, s: S) -> Result<S::Ok, S::Error> {
+        rng.state().serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Xoshiro256PlusPlus, D::Error> {
+        <[u8; 32]>::deserialize(d).map(Xoshiro256PlusPlus::from_seed)
     }
 }
 
