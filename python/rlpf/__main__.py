@@ -15,7 +15,8 @@ def _demo(args: argparse.Namespace) -> int:
     )
     theta = ", ".join(f"{x:.4f}" for x in result.best_theta)
     print(f"eq. (2) of the paper, {args.trials} trials, seed {args.seed}")
-    print(f"best policy theta = [{theta}], reward = {result.best_reward:.6f} (max 1000 at theta1 = ±25)")
+    print(f"best policy theta = [{theta}], reward = {result.best_reward:.6f}")
+    print("(the maximum, 1000, lies on the lines theta1 = -25 and theta1 = +25)")
     return 0
 
 

@@ -256,9 +256,10 @@ impl Config {
                 value: c as f64,
                 expected: "at least 2",
             }),
-            (Some(_), Variant::Sis) => Err(Error::Unsupported {
-                what: "capacity",
-                needs: "variant sir",
+            (Some(c), Variant::Sis) => Err(Error::InvalidOption {
+                name: "capacity",
+                value: c as f64,
+                expected: "unset with variant sis (a capacity needs variant sir)",
             }),
             _ => Ok(()),
         }

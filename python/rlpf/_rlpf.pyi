@@ -1,0 +1,86 @@
+"""Type stubs of the compiled core (see ``rlpf`` for the option docs)."""
+
+from collections.abc import Callable
+from os import PathLike
+from typing import Literal, overload
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+FORMAT_VERSION: int
+
+_Schedule = (
+    float
+    | Callable[[int], float]
+    | tuple[Literal["constant"], float]
+    | tuple[Literal["initial"], float]
+    | tuple[Literal["linear"], float, int]
+    | tuple[Literal["exponential"], float, float]
+)
+# Strings are validated at run time: "identity", "shift", "power", "exp".
+_Transform = str | Callable[[float], float]
+_Path = str | PathLike[str]
+
+class RLPF:
+    def __init__(
+        self,
+        bounds: npt.ArrayLike,
+        *,
+        seed: int | None = None,
+        n_explore: int | None = None,
+        p_explore: _Schedule | None = None,
+        eps0: npt.ArrayLike | None = None,
+        decay: float = 0.999,
+        transform: _Transform | None = None,
+        beta: float = 10.0,
+        relative_beta: bool = True,
+        power: float = 2.0,
+        variant: str = "sis",
+        resampling: str = "systematic",
+        capacity: int | None = None,
+        ess_threshold: float = 0.5,
+        boundary: str = "reflect",
+        noise: str = "gaussian",
+        maximize: bool = True,
+    ) -> None: ...
+    @overload
+    def ask(self, n: None = None) -> npt.NDArray[np.float64]: ...
+    @overload
+    def ask(self, n: int) -> npt.NDArray[np.float64]: ...
+    def tell(self, theta: npt.ArrayLike, reward: npt.ArrayLike) -> None: ...
+    def __len__(self) -> int: ...
+    @property
+    def dim(self) -> int: ...
+    @property
+    def trials(self) -> int: ...
+    @property
+    def seed(self) -> int: ...
+    @property
+    def bounds(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def thetas(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def rewards(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def weights(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def best(self) -> tuple[npt.NDArray[np.float64], float] | None: ...
+    @property
+    def resamplings(self) -> int: ...
+    def to_bytes(self) -> bytes: ...
+    @classmethod
+    def from_bytes(
+        cls,
+        data: bytes,
+        p_explore: Callable[[int], float] | None = None,
+        transform: Callable[[float], float] | None = None,
+    ) -> RLPF: ...
+    def save(self, path: _Path) -> None: ...
+    @classmethod
+    def load(
+        cls,
+        path: _Path,
+        p_explore: Callable[[int], float] | None = None,
+        transform: Callable[[float], float] | None = None,
+    ) -> RLPF: ...
