@@ -7,7 +7,8 @@ use std::sync::{Mutex, MutexGuard};
 
 use numpy::ndarray::Array2;
 use numpy::{
-    AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn, PyUntypedArrayMethods,
+    AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn, PyArrayMethods,
+    PyUntypedArrayMethods,
 };
 use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
@@ -395,6 +396,18 @@ impl PyRlpf {
         theta: &Bound<'_, PyAny>,
         reward: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
+        // Fast path for the common single tell: a contiguous float64 θ and a number, no copies.
+        if self.transform.is_none() {
+            if let (Ok(arr), Ok(r)) = (theta.cast::<PyArray1<f64>>(), reward.extract::<f64>()) {
+                let arr = arr.readonly();
+                if let Ok(t) = arr.as_slice() {
+                    let mut opt = self.lock();
+                    if t.len() == opt.dim() {
+                        return opt.tell(t, r).map_err(py_err);
+                    }
+                }
+            }
+        }
         let (thetas, shape) = floats(theta, "theta")?;
         let d = self.lock().dim();
         let (rewards, rshape) = floats(reward, "reward")?;
