@@ -1,6 +1,6 @@
 """rlpf: global direct policy search by particle filtering.
 
-RLPF (Borovac & Kormushev, "Direct Policy Search Reinforcement Learning
+RLPF (Kormushev & Caldwell, "Direct Policy Search Reinforcement Learning
 based on Particle Filtering") treats the reward landscape R(θ) over a box Θ
 of policy parameters as an unnormalised density and samples it with a
 particle filter. Every trial becomes a particle; a new θ is drawn uniformly

@@ -1,6 +1,6 @@
 //! # rlpf — direct policy search reinforcement learning by particle filtering
 //!
-//! RLPF (Borovac & Kormushev, "Direct Policy Search Reinforcement Learning
+//! RLPF (Kormushev & Caldwell, "Direct Policy Search Reinforcement Learning
 //! based on Particle Filtering") searches a box Θ of policy parameters
 //! globally. Every trial becomes a particle ⟨θ, R⟩; each new θ is either drawn
 //! uniformly from Θ (exploration) or taken from a particle chosen in
@@ -9,7 +9,8 @@
 //!
 //! This crate is `#![no_std]` with `alloc`: an embedded loop runs with a fixed
 //! `capacity`, no allocation per trial, and a postcard checkpoint (feature
-//! `serde`). Feature `std` (default) adds atomic file checkpoints.
+//! `serde`). Feature `std` adds atomic file checkpoints; `std` and `serde` are
+//! the defaults.
 //!
 //! | Algorithm 1 | module |
 //! |---|---|

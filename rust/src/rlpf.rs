@@ -6,18 +6,30 @@
 //! `tell` (section 5).
 //!
 //! # Example: the embedded loop
+//! A fixed `capacity` bounds memory; `ask_into` and `tell` allocate nothing
+//! once the set has reached it.
 //! ```
+//! # fn run_trial(theta: &[f64]) -> f64 {
+//! #     1000.0 - f64::min((theta[0] + 25.0).abs(), (theta[0] - 25.0).abs()).powi(2)
+//! # }
 //! # fn main() -> Result<(), rlpf::Error> {
-//! let cfg = rlpf::Config::new(&[(-50.0, 50.0), (-50.0, 50.0)])?.seed(7).n_explore(400);
+//! let cfg = rlpf::Config::new(&[(-50.0, 50.0), (-50.0, 50.0)])?
+//!     .seed(7)
+//!     .n_explore(400)
+//!     .variant(rlpf::Variant::Sir { resampling: rlpf::Resampling::Systematic, ess_threshold: 0.5 })
+//!     .capacity(1024); // memory bounded: at 1024 particles the set is resampled to 512
 //! let mut opt = rlpf::Rlpf::new(cfg)?;
 //! let mut theta = [0.0; 2];
 //! for _ in 0..2000 {
 //!     opt.ask_into(&mut theta)?; // no allocation per trial
-//!     let r = 1000.0 - f64::min((theta[0] + 25.0).abs(), (theta[0] - 25.0).abs()).powi(2);
+//!     let r = run_trial(&theta);
 //!     opt.tell(&theta, r)?;
 //! }
-//! let (best, reward) = opt.best().unwrap();
-//! assert!(reward > 999.0 && (best[0].abs() - 25.0).abs() < 1.0);
+//! let checkpoint: Vec<u8> = opt.to_bytes(); // feature "serde": magic, version, checksum, postcard
+//! # assert!(opt.len() <= 1024 && opt.resamplings() > 0);
+//! # let (best, reward) = opt.best().unwrap();
+//! # assert!(reward > 999.0 && (best[0].abs() - 25.0).abs() < 1.0);
+//! # assert_eq!(rlpf::Rlpf::from_bytes(&checkpoint)?, opt);
 //! # Ok(())
 //! # }
 //! ```
