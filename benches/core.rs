@@ -1,1 +1,187 @@
-fn main() {}
+//! Criterion benchmarks of the rlpf core: `cargo bench --bench core`.
+//!
+//! Groups (sizes n = 10^3 … 10^6):
+//! - `cdf_append`: amortised cost of one `Cdf::push` while a CDF grows to n;
+//! - `cdf_invert`: one inversion of a uniform z, `binary` (`Cdf::invert`) beside
+//!   the naive `linear_scan` over the prefix sums (the baseline);
+//! - `ask_tell`: one `ask_into` + `tell` on an optimiser holding n particles,
+//!   d = 2 and d = 10 (IDs `d2/n`, `d10/n`).
+//!
+//! Every reported time is per element (one push, one inversion, one trial).
+
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+use rlpf::{Cdf, Config, Rlpf};
+
+const SIZES: [usize; 4] = [1_000, 10_000, 100_000, 1_000_000];
+// Pre-drawn uniforms, cycled through so the branch predictor cannot learn one z.
+const ZS: usize = 1 << 12;
+
+fn rng(seed: u64) -> Xoshiro256PlusPlus {
+    Xoshiro256PlusPlus::seed_from_u64(seed)
+}
+
+fn weights(n: usize, seed: u64) -> Vec<f64> {
+    let mut r = rng(seed);
+    (0..n).map(|_| 0.5 + r.random::<f64>()).collect()
+}
+
+fn uniforms(seed: u64) -> Vec<f64> {
+    let mut r = rng(seed);
+    (0..ZS).map(|_| r.random::<f64>()).collect()
+}
+
+/// The baseline: `min{i : P_i ≥ z·P_n}` by a linear scan (offset 0).
+fn linear_scan(prefix: &[f64], z: f64) -> usize {
+    let target = z * prefix[prefix.len() - 1];
+    prefix
+        .iter()
+        .position(|&p| p >= target)
+        .unwrap_or(prefix.len() - 1)
+}
+
+fn cdf_append(c: &mut Criterion) {
+    let mut group = c.benchmark_group("cdf_append");
+    group.throughput(Throughput::Elements(1));
+    for n in SIZES {
+        let w = weights(n, 1);
+        // One iteration is one push; the CDF is built from empty up to n
+        // (Vec growth included, i.e. amortised), then dropped outside the timing.
+        group.bench_with_input(BenchmarkId::from_parameter(n), &w, |b, w| {
+            b.iter_custom(|iters| {
+                let mut left = iters as usize;
+                let mut total = Duration::ZERO;
+                while left > 0 {
+                    let m = left.min(w.len());
+                    let mut cdf = Cdf::new();
+                    let start = Instant::now();
+                    for &u in &w[..m] {
+                        cdf.push(black_box(u));
+                    }
+                    total += start.elapsed();
+                    black_box(&cdf);
+                    left -= m;
+                }
+                total
+            });
+        });
+    }
+    group.finish();
+}
+
+fn cdf_invert(c: &mut Criterion) {
+    let mut group = c.benchmark_group("cdf_invert");
+    group.throughput(Throughput::Elements(1));
+    let zs = uniforms(2);
+    for n in SIZES {
+        let mut cdf = Cdf::with_capacity(n);
+        weights(n, 3).into_iter().for_each(|u| cdf.push(u));
+        for &z in zs.iter().take(64) {
+            assert_eq!(cdf.invert(z), linear_scan(cdf.prefix_sums(), z));
+        }
+        group.bench_with_input(BenchmarkId::new("binary", n), &cdf, |b, cdf| {
+            let mut i = 0;
+            b.iter(|| {
+                i = (i + 1) & (ZS - 1);
+                cdf.invert(black_box(zs[i]))
+            });
+        });
+        // A scan of n/2 elements on average: ~10^5 times the binary search at
+        // 10^6, still only a fraction of a millisecond per call.
+        group.bench_with_input(BenchmarkId::new("linear_scan", n), &cdf, |b, cdf| {
+            let mut i = 0;
+            b.iter(|| {
+                i = (i + 1) & (ZS - 1);
+                linear_scan(black_box(cdf.prefix_sums()), black_box(zs[i]))
+            });
+        });
+    }
+    group.finish();
+}
+
+fn sphere(theta: &[f64]) -> f64 {
+    -theta.iter().map(|x| x * x).sum::<f64>()
+}
+
+/// An optimiser on [-5, 5]^d holding exactly n particles: n − 64 uniform
+/// random θ told in one batch, then 64 ordinary ask/tell trials so that the
+/// initial exploration phase (L = 10·d asks) is over and P_explore = 0.1.
+fn prepared(d: usize, n: usize) -> Rlpf {
+    const WARM: usize = 64;
+    let cfg = Config::new(&vec![(-5.0, 5.0); d]).unwrap().seed(4);
+    let mut opt = Rlpf::new(cfg).unwrap();
+    let mut r = rng(5);
+    let m = n - WARM;
+    let thetas: Vec<f64> = (0..m * d)
+        .map(|_| -5.0 + 10.0 * r.random::<f64>())
+        .collect();
+    let rewards: Vec<f64> = thetas.chunks_exact(d).map(sphere).collect();
+    opt.tell_batch(&thetas, &rewards).unwrap();
+    let mut theta = vec![0.0; d];
+    for _ in 0..WARM {
+        opt.ask_into(&mut theta).unwrap();
+        opt.tell(&theta, sphere(&theta)).unwrap();
+    }
+    assert_eq!(opt.len(), n);
+    opt
+}
+
+fn ask_tell(c: &mut Criterion) {
+    let mut group = c.benchmark_group("ask_tell");
+    group.throughput(Throughput::Elements(1));
+    for d in [2, 10] {
+        for n in SIZES {
+            let base = prepared(d, n);
+            // Every tell adds a particle, and a run of a few seconds at ~100 ns
+            // a trial is ~10^7 trials, far more than n: letting the set grow
+            // would measure a different n. So the trials run in chunks of n/20
+            // on a fresh clone of the prepared optimiser (the set stays within
+            // 5% of n, ~0.07 in log2 n). The clone, and one untimed trial
+            // after it (the clone has no spare capacity, so that push
+            // reallocates, a cost amortised over n pushes in a real run),
+            // are outside the timing.
+            let chunk = (n / 20) as u64;
+            group.bench_with_input(BenchmarkId::new(format!("d{d}"), n), &base, |b, base| {
+                b.iter_custom(|iters| {
+                    let mut theta = vec![0.0; d];
+                    let mut left = iters;
+                    let mut total = Duration::ZERO;
+                    while left > 0 {
+                        let k = left.min(chunk);
+                        let mut opt = base.clone();
+                        opt.ask_into(&mut theta).unwrap();
+                        opt.tell(&theta, sphere(&theta)).unwrap();
+                        let start = Instant::now();
+                        for _ in 0..k {
+                            opt.ask_into(black_box(&mut theta)).unwrap();
+                            opt.tell(&theta, sphere(&theta)).unwrap();
+                        }
+                        total += start.elapsed();
+                        black_box(&opt);
+                        left -= k;
+                    }
+                    total
+                });
+            });
+        }
+    }
+    group.finish();
+}
+
+fn config() -> Criterion {
+    Criterion::default()
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(2))
+        .sample_size(30)
+}
+
+criterion_group! {
+    name = benches;
+    config = config();
+    targets = cdf_append, cdf_invert, ask_tell
+}
+criterion_main!(benches);

@@ -105,6 +105,10 @@ impl ParticleSet {
     pub(crate) fn gather(&mut self, indices: &[usize], spare: &mut ParticleSet) {
         spare.thetas.clear();
         spare.rewards.clear();
+        // Match the current storage's room, so that after the first resampling
+        // neither buffer ever grows again under a fixed capacity.
+        spare.thetas.reserve(self.thetas.capacity());
+        spare.rewards.reserve(self.rewards.capacity());
         spare.dim = self.dim;
         for &i in indices {
             spare.thetas.extend_from_slice(self.theta(i));
