@@ -90,8 +90,11 @@ fn cdf_invert(c: &mut Criterion) {
                 cdf.invert(black_box(zs[i]))
             });
         });
-        // A scan of n/2 elements on average: ~10^5 times the binary search at
-        // 10^6, still only a fraction of a millisecond per call.
+        // A scan of n/2 elements on average: a fraction of a millisecond per
+        // call even at 10^6. (Successive binary searches here are independent,
+        // so the CPU overlaps their cache misses; inside `ask_tell` each search
+        // is followed by enough work that its misses are exposed, which is why
+        // a trial at 10^6 costs far more than this group's 10^6 entry.)
         group.bench_with_input(BenchmarkId::new("linear_scan", n), &cdf, |b, cdf| {
             let mut i = 0;
             b.iter(|| {
@@ -135,7 +138,8 @@ fn ask_tell(c: &mut Criterion) {
     group.throughput(Throughput::Elements(1));
     for d in [2, 10] {
         for n in SIZES {
-            let base = prepared(d, n);
+            // Built on first use, so a filtered run prepares only what it measures.
+            let mut base = None;
             // Every tell adds a particle, and a run of a few seconds at ~100 ns
             // a trial is ~10^7 trials, far more than n: letting the set grow
             // would measure a different n. So the trials run in chunks of n/20
@@ -145,7 +149,8 @@ fn ask_tell(c: &mut Criterion) {
             // reallocates, a cost amortised over n pushes in a real run),
             // are outside the timing.
             let chunk = (n / 20) as u64;
-            group.bench_with_input(BenchmarkId::new(format!("d{d}"), n), &base, |b, base| {
+            group.bench_function(BenchmarkId::new(format!("d{d}"), n), |b| {
+                let base: &Rlpf = base.get_or_insert_with(|| prepared(d, n));
                 b.iter_custom(|iters| {
                     let mut theta = vec![0.0; d];
                     let mut left = iters;

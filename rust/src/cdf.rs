@@ -142,6 +142,17 @@ impl Cdf {
         }
     }
 
+    /// The length and Σu² now, to [`Cdf::rollback`] tentative pushes.
+    pub(crate) fn mark(&self) -> (usize, f64) {
+        (self.len(), self.sum_sq)
+    }
+
+    /// Undoes the pushes since `mark` exactly.
+    pub(crate) fn rollback(&mut self, mark: (usize, f64)) {
+        self.prefix.truncate(mark.0);
+        self.sum_sq = mark.1;
+    }
+
     /// Effective sample size `(Σw)² / Σw²` of the weights `w_i = u_i + c`, in [1, n].
     pub fn ess(&self) -> f64 {
         let n = self.len() as f64;

@@ -56,6 +56,10 @@ pub struct Noise {
     kind: NoiseKind,
     eps0: Vec<f64>,
     decay: f64,
+    // λ^k for the last k used: successive trials advance k by one or a few,
+    // so multiplying up from it replaces a `pow` per ask.
+    cached_k: u64,
+    cached_factor: f64,
 }
 
 impl Noise {
@@ -77,7 +81,13 @@ impl Noise {
                 expected: "in (0, 1]",
             });
         }
-        Ok(Noise { kind, eps0, decay })
+        Ok(Noise {
+            kind,
+            eps0,
+            decay,
+            cached_k: 0,
+            cached_factor: 1.0,
+        })
     }
 
     /// The noise kind.
@@ -110,6 +120,26 @@ impl Noise {
         }
     }
 
+    /// [`Noise::factor`] through the cache: a few multiplications by λ when k
+    /// moved forward by at most 8, else `pow`. Deterministic given the state,
+    /// which holds the cache.
+    fn advance(&mut self, n: u64, l: u64) -> f64 {
+        let k = n.saturating_sub(l).saturating_sub(1);
+        if self.decay == 1.0 {
+            return 1.0;
+        }
+        if k >= self.cached_k && k - self.cached_k <= 8 {
+            while self.cached_k < k {
+                self.cached_factor *= self.decay;
+                self.cached_k += 1;
+            }
+        } else {
+            self.cached_factor = libm::pow(self.decay, k as f64);
+            self.cached_k = k;
+        }
+        self.cached_factor
+    }
+
     fn draw<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
         match self.kind {
             NoiseKind::Gaussian => rng.sample(StandardNormal),
@@ -119,7 +149,7 @@ impl Noise {
 
     /// Line 19: writes `parent + ε_n` into `out`, kept inside `bounds`.
     pub(crate) fn perturb<R: Rng + ?Sized>(
-        &self,
+        &mut self,
         rng: &mut R,
         parent: &[f64],
         out: &mut [f64],
@@ -128,7 +158,7 @@ impl Noise {
         bounds: &Bounds,
         boundary: Boundary,
     ) {
-        let f = self.factor(n, l);
+        let f = self.advance(n, l);
         for (j, (o, &p)) in out.iter_mut().zip(parent).enumerate() {
             let (lo, hi, eps) = (bounds.low()[j], bounds.high()[j], self.eps0[j] * f);
             let mut x = p + eps * self.draw(rng);
@@ -183,6 +213,15 @@ mod tests {
     }
 
     #[test]
+    fn cached_factor_matches_pow() {
+        let mut n = Noise::new(NoiseKind::Gaussian, alloc::vec![1.0], 0.999).unwrap();
+        for t in (1..20_000).chain([50_000, 50_003, 10, 11]) {
+            let (fast, exact) = (n.advance(t, 5), n.factor(t, 5));
+            assert!((fast / exact - 1.0).abs() < 1e-11, "{t}: {fast} vs {exact}");
+        }
+    }
+
+    #[test]
     fn reflect_folds_into_the_box() {
         assert_eq!(reflect(1.5, 0.0, 1.0), 0.5);
         assert_eq!(reflect(-0.25, 0.0, 1.0), 0.25);
@@ -195,7 +234,7 @@ mod tests {
         let b = Bounds::new(&[(0.0, 1.0), (-1e-9, 1e-9)]).unwrap();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
         for kind in [NoiseKind::Gaussian, NoiseKind::Uniform] {
-            let noise = Noise::new(kind, alloc::vec![10.0, 1e-3], 1.0).unwrap();
+            let mut noise = Noise::new(kind, alloc::vec![10.0, 1e-3], 1.0).unwrap();
             for mode in [Boundary::Clip, Boundary::Reflect, Boundary::Resample] {
                 let mut out = [0.0; 2];
                 for _ in 0..2000 {

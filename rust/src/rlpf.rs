@@ -639,36 +639,64 @@ impl Rlpf {
                 }
             }
         }
-        if !external {
+        let n = self.len();
+        if let Some(w) = weights {
+            let total = self.cdf.total() + w.iter().sum::<f64>();
+            if !total.is_finite() {
+                return Err(Error::InvalidWeight {
+                    index: pos(m - 1),
+                    reward: rewards[m - 1],
+                    weight: total,
+                });
+            }
+        } else if !rebuild {
+            // The common case: append tentatively, one g(R) per reward, and roll back on a bad weight.
+            let (c, mark) = (weighting.offset(), self.cdf.mark());
             for (i, &r) in rewards.iter().enumerate() {
-                let r = self.user(r);
-                weighting.check(pos(i), r).map_err(|e| self.user_error(e))?;
+                let u = weighting.stored(self.user(r));
+                if !(u + c).is_finite() || u + c <= 0.0 {
+                    self.cdf.rollback(mark);
+                    return Err(Error::InvalidWeight {
+                        index: pos(i),
+                        reward: r,
+                        weight: u + c,
+                    });
+                }
+                self.cdf.push(u);
+            }
+            let total = self.cdf.prefix_sums()[n + m - 1] + (n + m) as f64 * c;
+            if !total.is_finite() {
+                self.cdf.rollback(mark);
+                return Err(Error::InvalidWeight {
+                    index: pos(m - 1),
+                    reward: rewards[m - 1],
+                    weight: total,
+                });
+            }
+        } else {
+            // New references: every weight changes. Every transform is monotone, so
+            // checking each new reward and the extremes covers them all.
+            for (i, &r) in rewards.iter().enumerate() {
+                weighting
+                    .check(pos(i), self.user(r))
+                    .map_err(|e| self.user_error(e))?;
             }
             weighting
-                .check_range(pos(m.saturating_sub(1)))
+                .check_range(pos(m - 1))
                 .map_err(|e| self.user_error(e))?;
-        }
-        let n = self.len();
-        let sum = |f: &dyn Fn(f64) -> f64| -> f64 {
-            rewards.iter().map(|&r| f(self.user(r))).sum::<f64>()
-        };
-        let total = if let Some(w) = weights {
-            self.cdf.total() + w.iter().sum::<f64>()
-        } else if rebuild {
-            self.weighted()
+            let old: f64 = self.weighted().iter().map(|&r| weighting.stored(r)).sum();
+            let new: f64 = rewards
                 .iter()
-                .map(|&r| weighting.stored(r))
-                .sum::<f64>()
-                + sum(&|r| weighting.stored(r))
-        } else {
-            self.cdf.prefix_sums().last().copied().unwrap_or(0.0) + sum(&|r| weighting.stored(r))
-        } + (n + m) as f64 * weighting.offset();
-        if !total.is_finite() {
-            return Err(Error::InvalidWeight {
-                index: pos(m.saturating_sub(1)),
-                reward: rewards[m - 1],
-                weight: total,
-            });
+                .map(|&r| weighting.stored(self.user(r)))
+                .sum();
+            let total = old + new + (n + m) as f64 * weighting.offset();
+            if !total.is_finite() {
+                return Err(Error::InvalidWeight {
+                    index: pos(m - 1),
+                    reward: rewards[m - 1],
+                    weight: total,
+                });
+            }
         }
         // Commit.
         let d = self.dim();
@@ -680,10 +708,8 @@ impl Rlpf {
             if sir {
                 self.effective.push(r);
             }
-            match weights {
-                Some(w) => self.cdf.push(w[i]),
-                None if !rebuild => self.cdf.push(weighting.stored(r)),
-                None => {}
+            if let Some(w) = weights {
+                self.cdf.push(w[i]);
             }
             if self.told == 0 || r > self.best_reward {
                 self.best_reward = r;
@@ -695,6 +721,7 @@ impl Rlpf {
         if rebuild && !external {
             self.rebuild_cdf();
         }
+        debug_assert_eq!(self.cdf.len(), self.particles.len());
         self.cdf.set_offset(self.weighting.offset());
         self.since_resample += m;
         if sir {
