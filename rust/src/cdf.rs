@@ -33,7 +33,13 @@ pub struct Cdf {
     offset: f64,
     // Σ u_i², so that the effective sample size needs no pass over the weights.
     sum_sq: f64,
+    // Every BLOCK-th prefix sum: a small index that stays in cache, so a search
+    // over millions of particles misses the cache a few times instead of ~log n.
+    #[cfg_attr(feature = "serde", serde(skip))]
+    top: Vec<f64>,
 }
+
+const BLOCK: usize = 64;
 
 impl Cdf {
     /// An empty CDF with offset 0.
@@ -47,6 +53,7 @@ impl Cdf {
             prefix: Vec::with_capacity(n),
             offset: 0.0,
             sum_sq: 0.0,
+            top: Vec::with_capacity(n / BLOCK),
         }
     }
 
@@ -63,6 +70,7 @@ impl Cdf {
     /// Removes every weight, keeping the allocation.
     pub fn clear(&mut self) {
         self.prefix.clear();
+        self.top.clear();
         self.sum_sq = 0.0;
     }
 
@@ -72,6 +80,9 @@ impl Cdf {
         let last = self.prefix.last().copied().unwrap_or(0.0);
         self.prefix.push(last + u);
         self.sum_sq += u * u;
+        if self.prefix.len() % BLOCK == 0 {
+            self.top.push(last + u);
+        }
     }
 
     /// The uniform offset c added to every stored value.
@@ -116,22 +127,13 @@ impl Cdf {
     pub fn invert(&self, z: f64) -> usize {
         let target = z * self.total();
         let c = self.offset;
-        if c == 0.0 {
-            let i = self.prefix.partition_point(|&p| p < target);
-            return i.min(self.len().saturating_sub(1));
-        }
-        // The same lower bound, on H(i+1) = P_i + (i+1)·c, increasing as weights are > 0.
-        let (mut lo, mut hi) = (0, self.len());
-        while lo < hi {
-            let mid = lo + (hi - lo) / 2;
-            if self.prefix[mid] + (mid + 1) as f64 * c < target {
-                lo = mid + 1;
-            } else {
-                hi = mid;
-            }
-        }
+        // H(k) for the block boundaries k = (j+1)·BLOCK, then inside the block.
+        let j = lower_bound(&self.top, target, c, BLOCK);
+        let start = j * BLOCK;
+        let end = (start + BLOCK).min(self.len());
+        let i = start + lower_bound(&self.prefix[start..end], target - start as f64 * c, c, 1);
         // Rounding can put target above H(n); the last particle is then the answer.
-        lo.min(self.len().saturating_sub(1))
+        i.min(self.len().saturating_sub(1))
     }
 
     /// Replaces the contents by the given stored values (used by rebuilds and resampling).
@@ -150,7 +152,19 @@ impl Cdf {
     /// Undoes the pushes since `mark` exactly.
     pub(crate) fn rollback(&mut self, mark: (usize, f64)) {
         self.prefix.truncate(mark.0);
+        self.top.truncate(mark.0 / BLOCK);
         self.sum_sq = mark.1;
+    }
+
+    /// Rebuilds the block index from the prefix sums (after decoding).
+    pub(crate) fn reindex(&mut self) {
+        self.top = self
+            .prefix
+            .iter()
+            .skip(BLOCK - 1)
+            .step_by(BLOCK)
+            .copied()
+            .collect();
     }
 
     /// Effective sample size `(Σw)² / Σw²` of the weights `w_i = u_i + c`, in [1, n].
@@ -169,6 +183,25 @@ impl Cdf {
             n
         }
     }
+}
+
+/// The first j with `p[j] + (j+1)·step·c ≥ target`: a lower bound on an
+/// increasing sequence (the weights are > 0), by binary search.
+#[inline]
+fn lower_bound(p: &[f64], target: f64, c: f64, step: usize) -> usize {
+    if c == 0.0 {
+        return p.partition_point(|&x| x < target);
+    }
+    let (mut lo, mut hi) = (0, p.len());
+    while lo < hi {
+        let mid = lo + (hi - lo) / 2;
+        if p[mid] + ((mid + 1) * step) as f64 * c < target {
+            lo = mid + 1;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
 }
 
 #[cfg(test)]
@@ -196,6 +229,24 @@ mod tests {
             let z = k as f64 / 1000.0;
             assert_eq!(cdf.invert(z), naive(&w, z), "z = {z}");
         }
+    }
+
+    #[test]
+    fn block_index_agrees_with_linear_scan_across_blocks() {
+        let w: alloc::vec::Vec<f64> = (0..1000).map(|i| 0.5 + ((i * 37) % 11) as f64).collect();
+        let mut cdf = Cdf::new();
+        w.iter().for_each(|&x| cdf.push(x - 0.25));
+        cdf.set_offset(0.25);
+        for k in 0..5000 {
+            let z = k as f64 / 5000.0;
+            assert_eq!(cdf.invert(z), naive(&w, z), "z = {z}");
+        }
+        let mark = cdf.mark();
+        cdf.push(1.0);
+        cdf.rollback(mark);
+        let mut fresh = cdf.clone();
+        fresh.reindex();
+        assert_eq!(fresh, cdf);
     }
 
     #[test]

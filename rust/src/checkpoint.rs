@@ -86,8 +86,9 @@ impl Rlpf {
         if fnv1a(payload) != sum {
             return Err(err("checksum mismatch (corrupted bytes)"));
         }
-        let state: Rlpf =
+        let mut state: Rlpf =
             postcard::from_bytes(payload).map_err(|_| err("payload does not decode"))?;
+        state.reindex();
         state.check_state()?;
         Ok(state)
     }

@@ -819,6 +819,12 @@ impl Rlpf {
         self.resamplings += 1;
     }
 
+    /// Rebuilds what a checkpoint does not store (the CDF's block index).
+    #[cfg(feature = "serde")]
+    pub(crate) fn reindex(&mut self) {
+        self.cdf.reindex();
+    }
+
     /// Whether the state is internally consistent; used after decoding.
     #[cfg(feature = "serde")]
     pub(crate) fn check_state(&self) -> Result<()> {
