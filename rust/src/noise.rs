@@ -148,6 +148,7 @@ impl Noise {
     }
 
     /// Line 19: writes `parent + ε_n` into `out`, kept inside `bounds`.
+    #[allow(clippy::too_many_arguments)] // each is one input of line 19; a struct would only rename them
     pub(crate) fn perturb<R: Rng + ?Sized>(
         &mut self,
         rng: &mut R,

@@ -877,7 +877,8 @@ impl Rlpf {
             }
             prev = h;
         }
-        if n > 0 && !(self.cdf.total() > 0.0) {
+        let total = self.cdf.total();
+        if n > 0 && (total.is_nan() || total <= 0.0) {
             return bad("CDF total is not positive");
         }
         Ok(())
