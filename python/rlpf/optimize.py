@@ -73,8 +73,8 @@ def _evaluate_batch(
 ) -> NDArray[np.float64]:
     """Evaluate ``f`` on the rows of ``thetas`` and return rewards of shape ``(k,)``.
 
-    This is the single place where trials are evaluated; a later
-    ``executor=`` / ``n_workers=`` option for parallel evaluation belongs here.
+    Batched evaluation; a later ``executor=`` / ``n_workers=`` option for
+    parallel evaluation belongs here.
     """
     # f gets copies: an f that modifies its argument must not change what is told.
     if vectorized:

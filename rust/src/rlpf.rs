@@ -455,7 +455,7 @@ impl Rlpf {
             .config
             .schedule
             .p_explore(self.trials + 1, self.config.initial_length());
-        self.step(theta, p, None);
+        self.step(theta, p);
         Ok(())
     }
 
@@ -463,34 +463,42 @@ impl Rlpf {
     pub fn ask_into_with(&mut self, theta: &mut [f64], p_explore: f64) -> Result<()> {
         check_probability(p_explore)?;
         self.check_len("theta", theta.len(), self.dim())?;
-        self.step(theta, p_explore, None);
+        self.step(theta, p_explore);
         Ok(())
     }
 
-    /// One draw of lines 4–20; `parent` is a pre-drawn particle index (SIR batches).
-    fn step(&mut self, theta: &mut [f64], p_explore: f64, parent: Option<usize>) {
+    /// One draw of lines 4–20.
+    fn step(&mut self, theta: &mut [f64], p_explore: f64) {
         self.trials += 1;
-        let n = self.trials;
-        // Lines 4–5: v ~ U(0,1); explore if v < P_explore(n), or when there is nothing to exploit.
-        let v: f64 = self.rng.random();
-        if self.particles.is_empty() || v < p_explore {
-            // Line 7.
-            self.config.bounds.sample_uniform(&mut self.rng, theta);
-            return;
+        if self.decide(p_explore) {
+            self.explore(theta);
+        } else {
+            // Lines 14–17: k = ⌈h⁻¹(z)⌉.
+            let k = self.cdf.invert(self.rng.random());
+            self.exploit(theta, k);
         }
-        // Lines 14–17: k = ⌈h⁻¹(z)⌉.
-        let k = match parent {
-            Some(k) => k,
-            None => self.cdf.invert(self.rng.random()),
-        };
-        // Lines 18–19.
-        let l = self.config.initial_length();
+    }
+
+    /// Lines 4–5: v ~ U(0,1); explore if v < P_explore(n), or when there is
+    /// nothing to exploit.
+    fn decide(&mut self, p_explore: f64) -> bool {
+        let v: f64 = self.rng.random();
+        self.particles.is_empty() || v < p_explore
+    }
+
+    /// Line 7: θ_n ~ U(Θ).
+    fn explore(&mut self, theta: &mut [f64]) {
+        self.config.bounds.sample_uniform(&mut self.rng, theta);
+    }
+
+    /// Lines 18–19: θ_n = θ_k + ε_n.
+    fn exploit(&mut self, theta: &mut [f64], k: usize) {
         self.noise.perturb(
             &mut self.rng,
             self.particles.theta(k),
             theta,
-            n,
-            l,
+            self.trials,
+            self.config.initial_length(),
             &self.config.bounds,
             self.config.boundary,
         );
@@ -525,22 +533,25 @@ impl Rlpf {
             Variant::Sir { resampling, .. } if !self.particles.is_empty() => resampling,
             _ => {
                 for (j, row) in thetas.chunks_exact_mut(d).enumerate() {
-                    self.step(row, p(j), None);
+                    self.step(row, p(j));
                 }
                 return Ok(());
             }
         };
-        // SIR: decide exploration first, then draw all exploiting parents with the scheme.
-        let explore: Vec<bool> = (0..m).map(|j| self.rng.random::<f64>() < p(j)).collect();
+        // SIR: decide every draw first, then take all exploiting parents from the scheme.
+        let explore: Vec<bool> = (0..m).map(|j| self.decide(p(j))).collect();
         let exploit = explore.iter().filter(|&&e| !e).count();
         let mut parents = core::mem::take(&mut self.scratch.indices);
         parents.clear();
         resampling.draw(&self.cdf, exploit, &mut self.rng, &mut parents);
-        let mut next = parents.iter();
+        let mut next = parents.iter().copied();
         for (row, &e) in thetas.chunks_exact_mut(d).zip(&explore) {
-            // p = 1 forces exploration, p = 0 forces the pre-drawn parent.
-            let k = if e { None } else { next.next().copied() };
-            self.step(row, if e { 1.0 } else { 0.0 }, k);
+            self.trials += 1;
+            // The scheme drew exactly one parent per exploiting draw.
+            match if e { None } else { next.next() } {
+                Some(k) => self.exploit(row, k),
+                None => self.explore(row),
+            }
         }
         self.scratch.indices = parents;
         Ok(())

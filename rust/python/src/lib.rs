@@ -303,12 +303,14 @@ impl PyRlpf {
         cfg = cfg.decay(decay);
         let (t, t_callable) = match transform {
             Some(t) => parse_transform(t, beta, relative_beta, power)?,
-            None => parse_transform(
-                &pyo3::types::PyString::new(bounds.py(), "exp").into_any(),
-                beta,
-                relative_beta,
-                power,
-            )?,
+            // The default, "exp", with the β options as given.
+            None => (
+                Transform::Exp {
+                    beta,
+                    relative: relative_beta,
+                },
+                None,
+            ),
         };
         cfg = cfg.transform(t);
         let resampling = choice(
