@@ -164,8 +164,8 @@ impl Weighting {
             Transform::Power { .. } => r < self.reference,
             Transform::Exp { relative, .. } => {
                 let spread = self.spread();
-                (relative
-                    && (spread > 2.0 * self.spread_ref || (self.spread_ref == 0.0 && spread > 0.0)))
+                // spread_ref = 0 (no spread yet) rebuilds as soon as one appears.
+                (relative && spread > 2.0 * self.spread_ref)
                     || self.beta * (r - self.reference) > REBASE_EXP
             }
         };
