@@ -22,18 +22,22 @@ for ε0, λ, g or P_explore after the initial phase; see the README):
 
 - ``seed=None``: int >= 0; None draws one from the OS (read it back as ``opt.seed``).
 - ``n_explore=None``: L, the initial phase of pure exploration; None is 10·d.
-- ``p_explore=0.1``: P_explore after the initial phase; or a callable
+- ``p_explore=0.02``: P_explore after the initial phase; or a callable
   ``n -> probability`` (slower: one Python call per ask); or a tuple
   ``("constant", p)``, ``("initial", floor)``, ``("linear", floor, over)``,
   ``("exponential", floor, rate)``.
 - ``eps0=None``: noise scale in parameter units, scalar or per dimension;
   None is 5% of each dimension's width.
-- ``decay=0.999``: λ in ε_n = ε0·λ^(n−L−1).
+- ``noise_scale="local"``: each particle carries its own noise scale, adapted
+  by the 1/5th success rule, so every mode is refined on its own clock; or
+  "global", the paper's single schedule ε_n = ε0·λ^(n−L−1).
+- ``decay=None``: λ in ε_n = ε0·λ^(n−L−1); None is 1 with the local noise
+  scale and 0.999 with the global one.
 - ``transform="exp"``: g, one of "identity" (g = R, needs R > 0), "shift"
   (R − min R + 1% of the spread), "power" ((1 + R)^power for R >= 0),
   "exp" (exp(β(R − max R))), or a callable reward -> weight > 0 (slower). The
   callable receives rewards in the maximised sense (−cost when maximize=False).
-- ``beta=10.0``, ``relative_beta=True``: β of "exp"; relative means
+- ``beta=20.0``, ``relative_beta=True``: β of "exp"; relative means
   β = beta / (reward spread), which makes the default scale-free.
 - ``power=2.0``: the exponent of "power" (the paper's (1 + R)²).
 - ``variant="sis"``: the paper's SIS, or "sir" with resampling.

@@ -31,9 +31,9 @@ class RLPF:
         n_explore: int | None = None,
         p_explore: _Schedule | None = None,
         eps0: npt.ArrayLike | None = None,
-        decay: float = 0.999,
+        decay: float | None = None,
         transform: _Transform | None = None,
-        beta: float = 10.0,
+        beta: float = 20.0,
         relative_beta: bool = True,
         power: float = 2.0,
         variant: str = "sis",
@@ -42,6 +42,7 @@ class RLPF:
         ess_threshold: float = 0.5,
         boundary: str = "reflect",
         noise: str = "gaussian",
+        noise_scale: str = "local",
         maximize: bool = True,
     ) -> None: ...
     @overload

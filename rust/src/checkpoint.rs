@@ -30,7 +30,7 @@ use crate::rlpf::Rlpf;
 /// The first bytes of every checkpoint.
 pub const MAGIC: [u8; 4] = *b"RLPF";
 /// The format version written by this build.
-pub const FORMAT_VERSION: u16 = 1;
+pub const FORMAT_VERSION: u16 = 2;
 const HEADER: usize = 4 + 2 + 8 + 8;
 
 fn fnv1a(bytes: &[u8]) -> u64 {

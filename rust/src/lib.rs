@@ -19,7 +19,7 @@
 //! | P_explore(n), lines 4–7 | [`schedule`] |
 //! | g, line 11 | [`transform`] |
 //! | h and h⁻¹, lines 10–17 | [`cdf`] |
-//! | ε_n, lines 18–19 | [`noise`] |
+//! | ε_n, lines 18–19 | [`noise`]; a per-particle scale in [`local_scale`] |
 //! | SIR resampling, section 5 | [`resample`] |
 //! | the loop, ask/tell | [`rlpf`](crate::rlpf) |
 //!
@@ -49,6 +49,7 @@ pub mod cdf;
 #[cfg(feature = "serde")]
 pub mod checkpoint;
 pub mod error;
+pub mod local_scale;
 pub mod noise;
 pub mod particles;
 pub mod resample;
@@ -59,6 +60,7 @@ pub mod transform;
 pub use bounds::Bounds;
 pub use cdf::Cdf;
 pub use error::{Error, Result};
+pub use local_scale::NoiseScale;
 pub use noise::{Boundary, Noise, NoiseKind};
 pub use particles::{Particle, ParticleSet};
 pub use resample::Resampling;

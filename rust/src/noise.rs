@@ -147,7 +147,8 @@ impl Noise {
         }
     }
 
-    /// Line 19: writes `parent + ε_n` into `out`, kept inside `bounds`.
+    /// Line 19: writes `parent + ε_n` into `out`, kept inside `bounds`;
+    /// `local` multiplies ε_n (the parent's own scale, or 1).
     #[allow(clippy::too_many_arguments)] // each is one input of line 19; a struct would only rename them
     pub(crate) fn perturb<R: Rng + ?Sized>(
         &mut self,
@@ -156,10 +157,11 @@ impl Noise {
         out: &mut [f64],
         n: u64,
         l: u64,
+        local: f64,
         bounds: &Bounds,
         boundary: Boundary,
     ) {
-        let f = self.advance(n, l);
+        let f = self.advance(n, l) * local;
         for (j, (o, &p)) in out.iter_mut().zip(parent).enumerate() {
             let (lo, hi, eps) = (bounds.low()[j], bounds.high()[j], self.eps0[j] * f);
             let mut x = p + eps * self.draw(rng);
@@ -239,7 +241,7 @@ mod tests {
             for mode in [Boundary::Clip, Boundary::Reflect, Boundary::Resample] {
                 let mut out = [0.0; 2];
                 for _ in 0..2000 {
-                    noise.perturb(&mut rng, &[1.0, 0.0], &mut out, 5, 0, &b, mode);
+                    noise.perturb(&mut rng, &[1.0, 0.0], &mut out, 5, 0, 1.0, &b, mode);
                     assert!(b.contains(&out), "{mode:?}: {out:?}");
                 }
             }

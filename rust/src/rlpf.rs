@@ -41,6 +41,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use crate::bounds::Bounds;
 use crate::cdf::Cdf;
 use crate::error::{Error, Result};
+use crate::local_scale::{LocalScales, NoiseScale};
 use crate::noise::{Boundary, Noise, NoiseKind};
 use crate::particles::ParticleSet;
 use crate::resample::Resampling;
@@ -68,8 +69,11 @@ pub enum Variant {
 
 /// The default fraction of each dimension's width used for ε0.
 pub const DEFAULT_EPS0_FRACTION: f64 = 0.05;
-/// The default noise decay λ.
+/// The default noise decay λ with the paper's global noise scale.
 pub const DEFAULT_DECAY: f64 = 0.999;
+/// The default noise decay λ with the local noise scale: none, the local
+/// scale refines each mode by itself.
+pub const DEFAULT_LOCAL_DECAY: f64 = 1.0;
 
 /// Options of Algorithm 1, built from the bounds; validated by [`Rlpf::new`].
 #[derive(Debug, Clone, PartialEq)]
@@ -81,7 +85,8 @@ pub struct Config {
     schedule: Schedule,
     noise_kind: NoiseKind,
     eps0: Option<Vec<f64>>,
-    decay: f64,
+    decay: Option<f64>,
+    noise_scale: NoiseScale,
     transform: Transform,
     boundary: Boundary,
     variant: Variant,
@@ -104,7 +109,8 @@ impl Config {
             schedule: Schedule::default(),
             noise_kind: NoiseKind::default(),
             eps0: None,
-            decay: DEFAULT_DECAY,
+            decay: None,
+            noise_scale: NoiseScale::default(),
             transform: Transform::default(),
             boundary: Boundary::default(),
             variant: Variant::default(),
@@ -149,13 +155,21 @@ impl Config {
         self
     }
 
-    /// λ, the noise decay per trial (default 0.999).
+    /// λ, the noise decay per trial (default 1 with the local noise scale,
+    /// 0.999 with the global one).
     pub fn decay(mut self, decay: f64) -> Self {
-        self.decay = decay;
+        self.decay = Some(decay);
         self
     }
 
-    /// g (default [`Transform::Exp`] with relative β = 10).
+    /// A local scale per particle on top of the paper's ε_n (default), or
+    /// the paper's global schedule alone ([`crate::local_scale`]).
+    pub fn noise_scale(mut self, s: NoiseScale) -> Self {
+        self.noise_scale = s;
+        self
+    }
+
+    /// g (default [`Transform::Exp`] with relative β = 20).
     pub fn transform(mut self, t: Transform) -> Self {
         self.transform = t;
         self
@@ -227,6 +241,11 @@ impl Config {
         self.variant
     }
 
+    /// The noise scale.
+    pub fn noise_scale_kind(&self) -> NoiseScale {
+        self.noise_scale
+    }
+
     /// The capacity, if any.
     pub fn capacity_limit(&self) -> Option<usize> {
         self.capacity
@@ -247,7 +266,11 @@ impl Config {
                 .map(|j| DEFAULT_EPS0_FRACTION * self.bounds.width(j))
                 .collect(),
         };
-        Noise::new(self.noise_kind, eps0, self.decay)
+        let decay = self.decay.unwrap_or(match self.noise_scale {
+            NoiseScale::Global => DEFAULT_DECAY,
+            NoiseScale::Local => DEFAULT_LOCAL_DECAY,
+        });
+        Noise::new(self.noise_kind, eps0, decay)
     }
 
     fn validate(&self) -> Result<()> {
@@ -289,6 +312,8 @@ pub struct Rlpf {
     // carry the mean weight (the equal weights of SIR), expressed as the
     // reward whose weight that is, so later particles weigh on the same scale.
     effective: Vec<f64>,
+    // NoiseScale::Local only: each particle's scale and the open asks.
+    local: LocalScales,
     cdf: Cdf,
     weighting: Weighting,
     #[cfg_attr(feature = "serde", serde(with = "rng_state"))]
@@ -326,10 +351,12 @@ impl Rlpf {
         let d = config.bounds.dim();
         let cap = config.capacity.unwrap_or(0);
         let sir = matches!(config.variant, Variant::Sir { .. });
+        let local = config.noise_scale == NoiseScale::Local;
         Ok(Rlpf {
             noise,
             particles: ParticleSet::with_capacity(d, cap),
             effective: Vec::with_capacity(if sir { cap } else { 0 }),
+            local: LocalScales::with_capacity(if local { cap } else { 0 }),
             cdf: Cdf::with_capacity(cap),
             weighting: Weighting::new(config.transform),
             rng: Xoshiro256PlusPlus::seed_from_u64(config.seed),
@@ -388,6 +415,11 @@ impl Rlpf {
     /// The particle set (rewards in the internal, maximised sense).
     pub fn particles(&self) -> &ParticleSet {
         &self.particles
+    }
+
+    /// The local noise scale of each particle (empty with the global scale).
+    pub fn local_scales(&self) -> &[f64] {
+        self.local.scales()
     }
 
     /// The CDF of the weights.
@@ -491,17 +523,23 @@ impl Rlpf {
         self.config.bounds.sample_uniform(&mut self.rng, theta);
     }
 
-    /// Lines 18–19: θ_n = θ_k + ε_n.
+    /// Lines 18–19: θ_n = θ_k + ε_n, ε_n scaled by particle k's own scale
+    /// with the local noise scale.
     fn exploit(&mut self, theta: &mut [f64], k: usize) {
+        let local = self.config.noise_scale == NoiseScale::Local;
         self.noise.perturb(
             &mut self.rng,
             self.particles.theta(k),
             theta,
             self.trials,
             self.config.initial_length(),
+            if local { self.local.scale(k) } else { 1.0 },
             &self.config.bounds,
             self.config.boundary,
         );
+        if local {
+            self.local.asked(theta, k);
+        }
     }
 
     /// `m` asks at once into `thetas` (length m·d, row-major): the trial
@@ -713,8 +751,12 @@ impl Rlpf {
         let d = self.dim();
         self.weighting = weighting;
         let sir = matches!(self.config.variant, Variant::Sir { .. });
+        let local = self.config.noise_scale == NoiseScale::Local;
         for (i, (theta, &r)) in thetas.chunks_exact(d).zip(rewards).enumerate() {
             let r = self.user(r);
+            if local {
+                self.local.told(theta, r, self.particles.rewards());
+            }
             self.particles.push(theta, r);
             if sir {
                 self.effective.push(r);
@@ -808,6 +850,9 @@ impl Rlpf {
             .take()
             .unwrap_or_else(|| ParticleSet::new(self.dim()));
         self.particles.gather(&indices, &mut spare);
+        if self.config.noise_scale == NoiseScale::Local {
+            self.local.gather(&indices);
+        }
         self.scratch.particles = Some(spare);
         self.effective.clear();
         match self.weighting.inverse(mean) {
@@ -852,6 +897,12 @@ impl Rlpf {
         let sir = matches!(self.config.variant, Variant::Sir { .. });
         if self.effective.len() != if sir { n } else { 0 } {
             return bad("effective rewards do not match the particle count");
+        }
+        if !self
+            .local
+            .is_consistent(n, self.config.noise_scale == NoiseScale::Local)
+        {
+            return bad("local noise scales do not match the particle count");
         }
         if self.noise.eps0().len() != d
             || Noise::new(

@@ -56,10 +56,19 @@ pub enum Schedule {
     External,
 }
 
+/// The default P_explore after the initial phase. The paper reduces it "to
+/// minimum" (its Figure 3 exploits only, after 400 random trials); a small
+/// floor keeps the search global forever. On the paper's 1D task 0.1 left as
+/// much spread across runs as random sampling; 0.02 does not (see the README).
+pub const DEFAULT_FLOOR: f64 = 0.02;
+
 impl Default for Schedule {
-    /// The initial exploration phase, then explore with probability 0.1.
+    /// The initial exploration phase, then explore with probability
+    /// [`DEFAULT_FLOOR`].
     fn default() -> Self {
-        Schedule::Initial { floor: 0.1 }
+        Schedule::Initial {
+            floor: DEFAULT_FLOOR,
+        }
     }
 }
 

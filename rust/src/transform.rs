@@ -96,9 +96,10 @@ impl Transform {
 }
 
 /// The default β of the relative exponential transform: the best particle
-/// outweighs the worst by about e^10 (chosen on the paper's 2D problem, where
-/// it gives more above-threshold alternatives than β = 2 or 5; see the README).
-pub const DEFAULT_BETA: f64 = 10.0;
+/// outweighs the worst by about e^20. Chosen on the paper's tasks with the
+/// local noise scale: β = 10 gives a few more alternatives on the 2D problem,
+/// β = 20 much less spread across runs on the 1D one (see the README).
+pub const DEFAULT_BETA: f64 = 20.0;
 
 // Exponents above this rebase the exponential's reference (e^64 leaves room
 // for 2^900 particles before the prefix sums could overflow).

@@ -14,7 +14,9 @@ use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyTuple, PyType};
 
-use rlpf::{Boundary, Config, Error, NoiseKind, Resampling, Rlpf, Schedule, Transform, Variant};
+use rlpf::{
+    Boundary, Config, Error, NoiseKind, NoiseScale, Resampling, Rlpf, Schedule, Transform, Variant,
+};
 
 fn py_err(e: Error) -> PyErr {
     match e {
@@ -229,9 +231,9 @@ impl PyRlpf {
 impl PyRlpf {
     #[new]
     #[pyo3(signature = (
-        bounds, *, seed=None, n_explore=None, p_explore=None, eps0=None, decay=rlpf::rlpf::DEFAULT_DECAY,
+        bounds, *, seed=None, n_explore=None, p_explore=None, eps0=None, decay=None,
         transform=None, beta=rlpf::transform::DEFAULT_BETA, relative_beta=true, power=2.0, variant="sis", resampling="systematic",
-        capacity=None, ess_threshold=0.5, boundary="reflect", noise="gaussian", maximize=true
+        capacity=None, ess_threshold=0.5, boundary="reflect", noise="gaussian", noise_scale="local", maximize=true
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -240,7 +242,7 @@ impl PyRlpf {
         n_explore: Option<&Bound<'_, PyAny>>,
         p_explore: Option<&Bound<'_, PyAny>>,
         eps0: Option<&Bound<'_, PyAny>>,
-        decay: f64,
+        decay: Option<f64>,
         transform: Option<&Bound<'_, PyAny>>,
         beta: f64,
         relative_beta: bool,
@@ -251,6 +253,7 @@ impl PyRlpf {
         ess_threshold: f64,
         boundary: &str,
         noise: &str,
+        noise_scale: &str,
         maximize: bool,
     ) -> PyResult<Self> {
         let (b, shape) = floats(bounds, "bounds")?;
@@ -300,7 +303,9 @@ impl PyRlpf {
                 }
             };
         }
-        cfg = cfg.decay(decay);
+        if let Some(decay) = decay {
+            cfg = cfg.decay(decay);
+        }
         let (t, t_callable) = match transform {
             Some(t) => parse_transform(t, beta, relative_beta, power)?,
             // The default, "exp", with the β options as given.
@@ -356,6 +361,11 @@ impl PyRlpf {
                 ("gaussian", NoiseKind::Gaussian),
                 ("uniform", NoiseKind::Uniform),
             ],
+        )?);
+        cfg = cfg.noise_scale(choice(
+            "noise_scale",
+            noise_scale,
+            &[("global", NoiseScale::Global), ("local", NoiseScale::Local)],
         )?);
         if !maximize {
             cfg = cfg.minimize();

@@ -1,0 +1,242 @@
+//! A local noise scale: every particle carries its own step size.
+//!
+//! The paper's noise ε_n = ε0·λ^(n−L−1) shrinks on one global clock, so a
+//! mode found late is barely refined and a mode refined early keeps a noise
+//! too small to leave it. With [`NoiseScale::Local`] the exploitation noise of
+//! a child of particle k is ε_n·s_k, where s_k is particle k's own scale, and
+//! every told child updates its parent's scale by the 1/5th success rule
+//! (Rechenberg 1973) in the multiplicative form of Kern et al. (2004) and
+//! Auger (2009) for the (1+1)-ES:
+//!
+//! - the child is better than its parent (a success): s_k ← s_k·e^(1/3);
+//! - otherwise: s_k ← s_k·e^(−1/12);
+//!
+//! so the scale is stationary at a success rate of 1/5. The child starts
+//! from its parent's updated scale; exploration (uniform) particles start at
+//! s = 1. Each particle is thus the parent of a (1+1)-ES whose lineage
+//! carries its step size, as in the self-organising state-space model
+//! (Kitagawa 1998), where a particle filter carries its own noise parameters
+//! in the state. Each mode's lineages shrink their steps as they close in on
+//! its peak, whatever the global clock, and the global search is untouched.
+//! The scale stays within [[`MIN_SCALE`], [`MAX_SCALE`]].
+//!
+//! A child is matched to its parent through the θ it was asked with: every
+//! exploiting ask records (a hash of θ, the parent); a tell with a θ that was
+//! never asked, or asked too long ago (more than [`MAX_PENDING`] asks still
+//! open), counts as an exploration particle. Resampling renumbers the
+//! particles, so it forgets the open asks.
+//!
+//! # Example
+//! ```
+//! use rlpf::{Config, NoiseScale, Rlpf};
+//! let cfg = Config::new(&[(-5.0, 5.0)])?.seed(2).noise_scale(NoiseScale::Local);
+//! let mut opt = Rlpf::new(cfg)?;
+//! let mut theta = [0.0];
+//! for _ in 0..3000 {
+//!     opt.ask_into(&mut theta)?;
+//!     opt.tell(&theta, -(theta[0] - 1.0).powi(2))?;
+//! }
+//! // The best particle's lineage refined it far below the initial noise.
+//! assert!((opt.best().unwrap().0[0] - 1.0).abs() < 1e-5);
+//! # Ok::<(), rlpf::Error>(())
+//! ```
+
+use alloc::collections::VecDeque;
+use alloc::vec::Vec;
+
+/// Where exploitation takes its noise scale from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum NoiseScale {
+    /// The paper's schedule only: ε_n = ε0·λ^(n−L−1), the same for every
+    /// particle.
+    Global,
+    /// ε_n times the parent's own scale, adapted by the 1/5th success rule
+    /// (the default).
+    #[default]
+    Local,
+}
+
+/// e^(1/3): the step-size factor after a success (Kern et al. 2004).
+pub const SUCCESS_FACTOR: f64 = 1.395_612_425_086_089_5;
+/// e^(−1/12): the factor after a failure; 4 failures undo one success.
+pub const FAILURE_FACTOR: f64 = 0.920_044_414_629_323_2;
+/// The smallest scale, relative to ε_n: far below any useful precision, but
+/// it keeps the noise a normal float.
+pub const MIN_SCALE: f64 = 1e-12;
+/// The largest scale: never more noise than the paper's ε_n.
+pub const MAX_SCALE: f64 = 1.0;
+/// Open asks remembered for matching children to parents; older ones are
+/// forgotten (their children count as exploration particles).
+pub const MAX_PENDING: usize = 1 << 16;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+struct Pending {
+    key: u64,
+    parent: u64,
+}
+
+/// The scales of the particles and the open asks.
+#[derive(Debug, Clone, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct LocalScales {
+    scales: Vec<f64>,
+    pending: VecDeque<Pending>,
+    #[cfg_attr(feature = "serde", serde(skip))]
+    spare: Vec<f64>,
+}
+
+// The spare buffer is scratch space, not state.
+impl PartialEq for LocalScales {
+    fn eq(&self, other: &Self) -> bool {
+        self.scales == other.scales && self.pending == other.pending
+    }
+}
+
+/// FNV-1a over the bits of θ: asks and tells of one θ hash alike.
+fn key(theta: &[f64]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for x in theta {
+        h ^= x.to_bits();
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+impl LocalScales {
+    /// Room for `n` particles.
+    pub fn with_capacity(n: usize) -> Self {
+        LocalScales {
+            scales: Vec::with_capacity(n),
+            ..Self::default()
+        }
+    }
+
+    /// The scale of particle `i`.
+    #[inline]
+    pub fn scale(&self, i: usize) -> f64 {
+        self.scales[i]
+    }
+
+    /// The scales, one per particle.
+    pub fn scales(&self) -> &[f64] {
+        &self.scales
+    }
+
+    /// Open asks.
+    pub fn pending(&self) -> usize {
+        self.pending.len()
+    }
+
+    /// Records that `theta` was asked as a child of `parent`.
+    pub(crate) fn asked(&mut self, theta: &[f64], parent: usize) {
+        if self.pending.len() == MAX_PENDING {
+            self.pending.pop_front();
+        }
+        self.pending.push_back(Pending {
+            key: key(theta),
+            parent: parent as u64,
+        });
+    }
+
+    /// A told particle: updates its parent's scale by the success rule and
+    /// appends the child's. `rewards` are the particles' rewards (maximised).
+    pub(crate) fn told(&mut self, theta: &[f64], reward: f64, rewards: &[f64]) {
+        let k = key(theta);
+        // Tells mostly come in ask order: the oldest open ask matches first.
+        let found = self.pending.iter().position(|p| p.key == k);
+        let child = match found.and_then(|i| self.pending.remove(i)) {
+            Some(Pending { parent, .. }) => {
+                let parent = parent as usize;
+                let factor = if reward > rewards[parent] {
+                    SUCCESS_FACTOR
+                } else {
+                    FAILURE_FACTOR
+                };
+                let s = (self.scales[parent] * factor).clamp(MIN_SCALE, MAX_SCALE);
+                self.scales[parent] = s;
+                s
+            }
+            None => MAX_SCALE,
+        };
+        self.scales.push(child);
+    }
+
+    /// Resampling: the copies keep the scales of their originals.
+    pub(crate) fn gather(&mut self, indices: &[usize]) {
+        self.spare.clear();
+        self.spare.extend(indices.iter().map(|&i| self.scales[i]));
+        core::mem::swap(&mut self.scales, &mut self.spare);
+        self.pending.clear();
+    }
+
+    /// Whether the state fits `n` particles; used after decoding.
+    pub(crate) fn is_consistent(&self, n: usize, local: bool) -> bool {
+        let expected = if local { n } else { 0 };
+        self.scales.len() == expected
+            && self
+                .scales
+                .iter()
+                .all(|s| (MIN_SCALE..=MAX_SCALE).contains(s))
+            && self.pending.len() <= MAX_PENDING
+            && self.pending.iter().all(|p| p.parent < n as u64)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn factors_are_the_one_fifth_rule() {
+        assert!((SUCCESS_FACTOR - libm::exp(1.0 / 3.0)).abs() < 1e-15);
+        assert!((FAILURE_FACTOR - libm::exp(-1.0 / 12.0)).abs() < 1e-15);
+        // One success and four failures leave the scale where it was.
+        assert!((SUCCESS_FACTOR * libm::pow(FAILURE_FACTOR, 4.0) - 1.0).abs() < 1e-14);
+    }
+
+    #[test]
+    fn a_child_updates_its_parent_and_inherits_the_scale() {
+        let mut ls = LocalScales::default();
+        ls.told(&[0.0], 1.0, &[]); // never asked: an exploration particle
+        assert_eq!(ls.scales(), &[1.0]);
+        ls.asked(&[0.5], 0);
+        ls.told(&[0.5], 0.5, &[1.0]); // worse than its parent
+        assert_eq!(ls.scales(), &[FAILURE_FACTOR, FAILURE_FACTOR]);
+        ls.asked(&[0.25], 1);
+        ls.told(&[0.25], 2.0, &[1.0, 0.5]); // better: grows, capped at 1
+        assert_eq!(ls.scales()[1], 1.0);
+        assert_eq!(ls.scales()[2], 1.0);
+        assert_eq!(ls.pending(), 0);
+    }
+
+    #[test]
+    fn out_of_order_tells_find_their_parents() {
+        let mut ls = LocalScales::default();
+        ls.told(&[0.0], 1.0, &[]);
+        ls.told(&[1.0], 1.0, &[1.0]);
+        ls.asked(&[0.1], 0);
+        ls.asked(&[0.9], 1);
+        ls.told(&[0.9], 0.0, &[1.0, 1.0]);
+        assert_eq!(ls.scales(), &[1.0, FAILURE_FACTOR, FAILURE_FACTOR]);
+        ls.told(&[0.1], 0.0, &[1.0, 1.0, 0.0]);
+        assert_eq!(ls.scales()[0], FAILURE_FACTOR);
+        assert!(ls.is_consistent(4, true));
+    }
+
+    #[test]
+    fn the_scale_never_leaves_its_range() {
+        let mut ls = LocalScales::default();
+        ls.told(&[0.0], 1.0, &[]);
+        let mut rewards = alloc::vec![1.0];
+        for i in 0..2000 {
+            let theta = [i as f64 + 1.0];
+            ls.asked(&theta, 0);
+            ls.told(&theta, 0.0, &rewards);
+            rewards.push(0.0);
+        }
+        assert_eq!(ls.scale(0), MIN_SCALE);
+        assert!(ls.is_consistent(rewards.len(), true));
+    }
+}
