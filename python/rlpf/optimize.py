@@ -2,15 +2,20 @@
 
 :func:`optimize` builds an optimiser, runs ``n_trials`` ask -> evaluate ->
 tell rounds on a user function and returns an :class:`OptimizeResult`.
-Use the class directly when the evaluation loop has to be under your own
-control (asynchronous trials, checkpoints between trials, ...).
+With ``executor=`` and ``n_workers=`` the trials run in parallel, any
+``concurrent.futures``-style executor keeping ``n_workers`` in flight (see
+:func:`optimize`). :mod:`rlpf.online` runs the one-trial-at-a-time loop with
+exact checkpoints and failing trials; use the class directly when the
+evaluation loop has to be under your own control.
 """
 
 from __future__ import annotations
 
+import collections
 import math
 import operator
 from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, Future, wait
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, SupportsIndex
 
@@ -19,6 +24,8 @@ from numpy.typing import ArrayLike, NDArray
 from tqdm.auto import tqdm
 
 if TYPE_CHECKING:
+    from concurrent.futures import Executor
+
     from ._rlpf import RLPF
 
 __all__ = ["OptimizeResult", "optimize"]
@@ -73,8 +80,8 @@ def _evaluate_batch(
 ) -> NDArray[np.float64]:
     """Evaluate ``f`` on the rows of ``thetas`` and return rewards of shape ``(k,)``.
 
-    Batched evaluation; a later ``executor=`` / ``n_workers=`` option for
-    parallel evaluation belongs here.
+    Batched evaluation in the calling thread (the executor path asks one
+    trial at a time instead, see :func:`_run_parallel`).
     """
     # f gets copies: an f that modifies its argument must not change what is told.
     if vectorized:
@@ -88,6 +95,79 @@ def _evaluate_batch(
     return np.array([_scalar_reward(f(theta.copy())) for theta in thetas], dtype=np.float64)
 
 
+def _worker_count(executor: Executor | None, n_workers: SupportsIndex | None) -> int | None:
+    """Trials to keep in flight, or None for the sequential loop."""
+    if executor is None:
+        if n_workers is None:
+            return None
+        k = _positive_int(n_workers, "n_workers")
+        if k > 1:
+            raise ValueError(
+                f"n_workers={k} needs an executor (executor=...) to run the trials on, got None"
+            )
+        return None
+    if not callable(getattr(executor, "submit", None)):
+        raise ValueError(f"executor must have a submit(fn, *args) method, got {executor!r}")
+    if n_workers is not None:
+        return _positive_int(n_workers, "n_workers")
+    for name in ("max_workers", "_max_workers"):  # concurrent.futures pools, RayExecutor
+        limit = getattr(executor, name, None)
+        if isinstance(limit, int) and not isinstance(limit, bool) and limit >= 1:
+            return limit
+    raise ValueError(f"n_workers: give the trials to keep in flight for {executor!r}, got None")
+
+
+def _run_parallel(
+    optimizer: RLPF,
+    f: Callable[..., Any],
+    total: int,
+    executor: Executor,
+    k: int,
+    ordered: bool,
+    on_told: Callable[[], None],
+) -> None:
+    """Keep ``k`` trials of ``f`` in flight on ``executor`` and tell each result.
+
+    An ask needs only the particles told so far, so there is no generation
+    barrier: a finished trial is told and replaced by a new ask at once.
+    Ordered: the oldest trial is told first, then one new trial is asked, so
+    the sequence of asks and tells does not depend on timing.
+    """
+    # Insertion order is submission order; the value is the θ that was asked.
+    in_flight: collections.OrderedDict[Future[Any], NDArray[np.float64]] = collections.OrderedDict()
+    submitted = told = 0
+
+    def submit() -> None:
+        nonlocal submitted
+        theta = optimizer.ask()
+        # f gets a copy: a worker (thread) that modifies it must not change what is told.
+        in_flight[executor.submit(f, theta.copy())] = theta
+        submitted += 1
+
+    try:
+        while submitted < min(k, total):
+            submit()
+        while told < total:
+            if ordered:
+                ready = [next(iter(in_flight))]
+            else:
+                done, _ = wait(list(in_flight), return_when=FIRST_COMPLETED)
+                # results that arrived together are told in submission order
+                ready = [fut for fut in in_flight if fut in done]
+            for fut in ready:
+                reward = _scalar_reward(fut.result())  # waits (ordered); raises f's error
+                optimizer.tell(in_flight.pop(fut), reward)
+                told += 1
+                on_told()
+                if ordered and submitted < total:
+                    submit()
+            while not ordered and submitted < total and len(in_flight) < k:
+                submit()
+    finally:
+        for fut in in_flight:
+            fut.cancel()
+
+
 def optimize(
     f: Callable[..., Any],
     bounds: ArrayLike,
@@ -95,6 +175,9 @@ def optimize(
     *,
     batch_size: SupportsIndex | None = None,
     vectorized: bool = False,
+    executor: Executor | None = None,
+    n_workers: SupportsIndex | None = None,
+    ordered: bool = False,
     progress: bool = False,
     **options: Any,
 ) -> OptimizeResult:
@@ -108,13 +191,21 @@ def optimize(
         print(res.best_theta, res.best_reward)
         res.optimizer.save("run.rlpf")  # continue later with rlpf.RLPF.load
 
+    In parallel, on any ``concurrent.futures``-style executor::
+
+        from concurrent.futures import ProcessPoolExecutor
+        with ProcessPoolExecutor(4) as ex:
+            res = optimize(f, bounds, 2000, executor=ex, n_workers=4, seed=0)
+
     Parameters
     ----------
     f:
         The reward function. It receives one parameter vector, a float64
         ndarray of shape ``(d,)``, and returns a real number. With
         ``vectorized=True`` it receives a ``(k, d)`` array instead and returns
-        ``k`` rewards.
+        ``k`` rewards. With an executor it must be picklable if the executor
+        sends it to other processes (a module-level function, a
+        :class:`functools.partial` of one, an :class:`rlpf.rl.EpisodeReturn`).
     bounds:
         ``(d, 2)`` array-like of ``[low, high]`` rows.
     n_trials:
@@ -126,6 +217,38 @@ def optimize(
     vectorized:
         Call ``f`` once per batch with a ``(k, d)`` array; requires
         ``batch_size``.
+    executor:
+        Run the trials on this executor: anything with
+        ``submit(fn, theta) -> Future``, such as
+        :class:`concurrent.futures.ProcessPoolExecutor`, a Dask
+        ``Client.get_executor()`` or :class:`rlpf.ray.RayExecutor`. The
+        executor is used, not shut down. ``n_workers`` trials are kept in
+        flight; every finished trial is told at once and replaced by a new
+        ask. There is no generation barrier: an ask needs only the particles
+        told so far.
+    n_workers:
+        Trials in flight (default: the executor's ``max_workers``). Without
+        an executor only 1 (the sequential loop) is allowed.
+    ordered:
+        How results are told with an executor, and what that means for
+        reproducibility.
+
+        ``False`` (default): in the order they complete, which keeps every
+        worker busy. Which particles exist when each θ is asked then depends
+        on timing, so two runs with the same seed generally differ (each
+        told pair is still ⟨θ, f(θ)⟩, and ``optimizer.thetas``/``rewards``
+        record the order used, so a finished run saves and continues
+        exactly).
+
+        ``True``: in submission order. The first ``n_workers`` θ are asked,
+        then the run alternates "tell the oldest result, ask one more".
+        Every ask therefore sees exactly the results of all trials but the
+        ``n_workers − 1`` still in flight, whatever the timing, the executor
+        or the number of machines: the same seed gives a bit-identical run,
+        and with ``n_workers=1`` exactly the sequential loop. It is not the
+        sequential loop for ``n_workers > 1`` (each ask sees fewer results),
+        and a slow trial holds back the telling of later ones, so workers
+        may idle when trial durations vary.
     progress:
         Show a tqdm progress bar.
     **options:
@@ -139,12 +262,16 @@ def optimize(
     Raises
     ------
     ValueError
-        For a non-positive or non-integer ``n_trials`` or ``batch_size``,
-        ``vectorized=True`` without ``batch_size``, a vectorized ``f``
-        returning the wrong shape, invalid ``bounds``/``options`` or a
-        non-finite reward returned by ``f``.
+        For a non-positive or non-integer ``n_trials``, ``batch_size`` or
+        ``n_workers``, ``vectorized=True`` without ``batch_size``,
+        ``batch_size`` with an executor, ``n_workers > 1`` without one, a
+        vectorized ``f`` returning the wrong shape, invalid
+        ``bounds``/``options`` or a non-finite reward returned by ``f``.
     TypeError
         If ``f`` is not callable or does not return a real number.
+    Exception
+        Whatever ``f`` raises (with an executor: the future's exception);
+        trials still in flight are cancelled where the executor allows.
     """
     from ._rlpf import RLPF
 
@@ -156,11 +283,31 @@ def optimize(
         size = _positive_int(batch_size, "batch_size")
     elif vectorized:
         raise ValueError("vectorized=True requires batch_size (an integer >= 1), got None")
+    workers = _worker_count(executor, n_workers)
+    if executor is not None and size is not None:
+        raise ValueError(
+            f"batch_size={size} cannot be combined with an executor (trials are asked one at a "
+            "time as workers free up); pass batch_size=None"
+        )
 
     optimizer = RLPF(bounds, **options)
 
     done = 0
     with tqdm(total=total, disable=not progress, desc="rlpf", unit="trial") as bar:
+
+        def advanced(k: int) -> None:
+            nonlocal done
+            done += k
+            if progress:
+                best = optimizer.best
+                if best is not None and math.isfinite(best[1]):
+                    bar.set_postfix(best=f"{best[1]:.6g}", refresh=False)
+            bar.update(k)
+
+        if executor is not None and workers is not None:
+            _run_parallel(
+                optimizer, f, total, executor, workers, bool(ordered), lambda: advanced(1)
+            )
         while done < total:
             if size is None:
                 theta = optimizer.ask()
@@ -170,12 +317,7 @@ def optimize(
                 k = min(size, total - done)
                 thetas = optimizer.ask(k)
                 optimizer.tell(thetas, _evaluate_batch(f, thetas, vectorized))
-            done += k
-            if progress:
-                best = optimizer.best
-                if best is not None and math.isfinite(best[1]):
-                    bar.set_postfix(best=f"{best[1]:.6g}", refresh=False)
-            bar.update(k)
+            advanced(k)
 
     best = optimizer.best
     assert best is not None  # at least one trial has been told
