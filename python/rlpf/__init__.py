@@ -48,12 +48,29 @@ for ε0, λ, g or P_explore after the initial phase; see the README):
 - ``boundary="reflect"``: "clip", "reflect" or "resample" for noisy θ outside Θ.
 - ``noise="gaussian"``: or "uniform".
 - ``maximize=True``: False minimises costs; rewards and best are then costs.
+
+``opt.modes(*, min_reward=None, radius=None)`` lists the distinct optima found
+so far, best first, as :class:`Mode` objects (``theta``, ``reward``, ``count``
+of particles in the basin, their RMS ``spread`` around ``theta``, ``index``).
+It is nearest-better clustering (Preuss 2010) of the particles, with a cut that
+also compares each edge with the particle's nearest-neighbour distance; no new
+trial is evaluated. ``min_reward`` is a reward (a cost with maximize=False) or
+a string such as ``"95%"``: within 5% of |best| of the best. ``radius`` (in
+parameter units) merges a mode into a better one closer than it.
 """
 
 from __future__ import annotations
 
 from . import problems
-from ._rlpf import FORMAT_VERSION, RLPF, __version__
+from ._rlpf import FORMAT_VERSION, RLPF, Mode, __version__
 from .optimize import OptimizeResult, optimize
 
-__all__ = ["FORMAT_VERSION", "RLPF", "OptimizeResult", "__version__", "optimize", "problems"]
+__all__ = [
+    "FORMAT_VERSION",
+    "RLPF",
+    "Mode",
+    "OptimizeResult",
+    "__version__",
+    "optimize",
+    "problems",
+]

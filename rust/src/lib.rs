@@ -22,6 +22,7 @@
 //! | ε_n, lines 18–19 | [`noise`]; a per-particle scale in [`local_scale`] |
 //! | SIR resampling, section 5 | [`resample`] |
 //! | the loop, ask/tell | [`rlpf`](crate::rlpf) |
+//! | the distinct optima found | [`modes`] |
 //!
 //! # Example
 //! ```
@@ -50,6 +51,7 @@ pub mod cdf;
 pub mod checkpoint;
 pub mod error;
 pub mod local_scale;
+pub mod modes;
 pub mod noise;
 pub mod particles;
 pub mod resample;
@@ -61,6 +63,7 @@ pub use bounds::Bounds;
 pub use cdf::Cdf;
 pub use error::{Error, Result};
 pub use local_scale::NoiseScale;
+pub use modes::{MinReward, Mode};
 pub use noise::{Boundary, Noise, NoiseKind};
 pub use particles::{Particle, ParticleSet};
 pub use resample::Resampling;

@@ -439,7 +439,12 @@ impl Rlpf {
 
     /// The (unnormalised) weight g(R_i) of particle i.
     pub fn weight(&self, i: usize) -> f64 {
-        self.cdf.weight(i)
+        // From the reward, not as a difference of prefix sums: a weight below
+        // half an ulp of the running sum would read as 0 there.
+        match self.config.transform {
+            Transform::External => self.cdf.weight(i),
+            _ => self.weighting.weight(self.weighted()[i]),
+        }
     }
 
     /// The best particle ever told (θ, R in the caller's sense).
@@ -527,6 +532,7 @@ impl Rlpf {
     /// with the local noise scale.
     fn exploit(&mut self, theta: &mut [f64], k: usize) {
         let local = self.config.noise_scale == NoiseScale::Local;
+        let k = if local { self.local.tip(k) } else { k };
         self.noise.perturb(
             &mut self.rng,
             self.particles.theta(k),

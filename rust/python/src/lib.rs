@@ -15,7 +15,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyTuple, PyType};
 
 use rlpf::{
-    Boundary, Config, Error, NoiseKind, NoiseScale, Resampling, Rlpf, Schedule, Transform, Variant,
+    Boundary, Config, Error, MinReward, Mode, NoiseKind, NoiseScale, Resampling, Rlpf, Schedule,
+    Transform, Variant,
 };
 
 fn py_err(e: Error) -> PyErr {
@@ -52,6 +53,75 @@ fn floats(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<(Vec<f64>, Vec<usize>)
         Err(_) => arr.as_array().iter().copied().collect(),
     };
     Ok((data, shape))
+}
+
+/// One distinct optimum found: `theta`, `reward`, `count` (particles in its
+/// basin) and `spread` (their RMS distance to `theta`).
+#[pyclass(module = "rlpf._rlpf", name = "Mode", frozen)]
+struct PyMode {
+    mode: Mode,
+}
+
+#[pymethods]
+impl PyMode {
+    /// θ of the best particle of the basin, shape (d,).
+    #[getter]
+    fn theta<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.mode.theta)
+    }
+
+    /// Its reward, in the caller's sense.
+    #[getter]
+    fn reward(&self) -> f64 {
+        self.mode.reward
+    }
+
+    /// Particles in the basin.
+    #[getter]
+    fn count(&self) -> usize {
+        self.mode.count
+    }
+
+    /// RMS distance of the basin's particles to theta, in parameter units.
+    #[getter]
+    fn spread(&self) -> f64 {
+        self.mode.spread
+    }
+
+    /// The particle's index in `thetas` and `rewards`.
+    #[getter]
+    fn index(&self) -> usize {
+        self.mode.index
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Mode(theta={:?}, reward={}, count={}, spread={})",
+            self.mode.theta, self.mode.reward, self.mode.count, self.mode.spread
+        )
+    }
+}
+
+/// `min_reward` of `modes`: a number (absolute) or a string "p%" (a fraction of the best).
+fn parse_min_reward(obj: &Bound<'_, PyAny>) -> PyResult<MinReward> {
+    let bad = || {
+        value_error(format!(
+            "min_reward must be a number or a percentage string such as \"95%\", got {}",
+            repr(obj)
+        ))
+    };
+    if let Ok(text) = obj.extract::<String>() {
+        let p: f64 = text
+            .trim()
+            .strip_suffix('%')
+            .and_then(|p| p.trim().parse().ok())
+            .ok_or_else(bad)?;
+        return Ok(MinReward::Fraction(p / 100.0));
+    }
+    if obj.is_instance_of::<pyo3::types::PyBool>() {
+        return Err(bad());
+    }
+    obj.extract::<f64>().map(MinReward::Absolute).map_err(|_| bad())
 }
 
 fn repr(obj: &Bound<'_, PyAny>) -> String {
@@ -539,6 +609,29 @@ impl PyRlpf {
         opt.best().map(|(t, r)| (PyArray1::from_slice(py, t), r))
     }
 
+    /// The distinct optima found so far, best first (nearest-better clustering
+    /// of the particles; see the package docs).
+    #[pyo3(signature = (*, min_reward=None, radius=None))]
+    fn modes(
+        &self,
+        py: Python<'_>,
+        min_reward: Option<&Bound<'_, PyAny>>,
+        radius: Option<f64>,
+    ) -> PyResult<Vec<PyMode>> {
+        let min_reward = min_reward.map(parse_min_reward).transpose()?;
+        let modes = py
+            .detach(|| self.lock().modes(min_reward, radius))
+            .map_err(py_err)?;
+        Ok(modes.into_iter().map(|mode| PyMode { mode }).collect())
+    }
+
+    /// The local noise scale of each particle, relative to ε_n, shape (n,);
+    /// empty with noise_scale="global".
+    #[getter]
+    fn scales<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.lock().local_scales())
+    }
+
     /// The number of SIR resamplings so far.
     #[getter]
     fn resamplings(&self) -> u64 {
@@ -620,6 +713,7 @@ impl PyRlpf {
 #[pymodule]
 fn _rlpf(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyRlpf>()?;
+    m.add_class::<PyMode>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("FORMAT_VERSION", rlpf::checkpoint::FORMAT_VERSION)?;
     Ok(())
