@@ -76,7 +76,7 @@ def test_make_method_rejects_unknown_names() -> None:
 
 
 def test_figure1_particles_cluster_on_the_highest_peaks() -> None:
-    """Over seed0 = 0, 5, .., 45 (5 runs each) the top-10% share was 3.5 to 9.3 × uniform."""
+    """Over seed0 = 0, 5, .., 45 (5 runs each) the top-10% share was 2.8 to 15.6 × uniform."""
     result = figure1.run(runs=5)
     assert result.thetas.shape == (100, 1) and result.rewards.shape == (100,)
     assert result.top_share.mean > 2 * result.uniform_share
@@ -87,7 +87,7 @@ def test_figure1_particles_cluster_on_the_highest_peaks() -> None:
 
 @pytest.mark.parametrize("bounds", [PAPER_1D_BOUNDS, PAPER_1D_WIDE_BOUNDS], ids=["0-5", "0-10"])
 def test_figure2_rlpf_beats_grs_late_in_the_run(bounds: Any) -> None:
-    """10 runs: RLPF's late-trial mean exceeded GRS's by >= 0.44 for seed0 = 0, 100, .., 900."""
+    """10 runs: RLPF's late-trial mean exceeded GRS's by >= 0.58 for seed0 = 0, 100, .., 900."""
     result = figure2.run(runs=10, bounds=bounds)
     assert result.rewards["rlpf"].shape == result.rewards["grs"].shape == (10, 100)
     assert result.late_reward("rlpf").mean > result.late_reward("grs").mean + 0.2
@@ -106,7 +106,7 @@ def test_figure2_is_reproducible_and_grs_ignores_rewards() -> None:
 
 
 def test_figure3_rlpf_finds_more_good_alternatives_than_power_and_grs() -> None:
-    """3 seeds each: over seed0 = 0, 3, .., 27, RLPF − PoWER >= 203 and RLPF − GRS >= 512."""
+    """3 seeds each: over seed0 = 0, 3, .., 27, RLPF − PoWER >= 181 and RLPF − GRS >= 513."""
     rl = figure3.run(seeds=3)
     pw = figure4.run(seeds=3)
     gr = figure3.run_grs(seeds=3)
@@ -142,7 +142,7 @@ def test_grs_reference_row_matches_its_expectation() -> None:
 def test_defaults_2d_at_least_match_the_papers_above_threshold_count() -> None:
     """Figure 3 with 20 seeds: the paper reports about 900 above threshold.
 
-    (With the current defaults: 1035 to 1060 for seed0 = 0, 20, .., 80.)
+    (Measured when written: 1057 to 1061 for seed0 = 0, 20, .., 80.)
     """
     result = figure3.run(seeds=20)
     assert result.final_above.mean >= 900
@@ -153,9 +153,9 @@ def test_defaults_1d_beat_grs_in_mean_and_spread(bounds: Any) -> None:
     """Figure 2 at full size (50 runs × 100 trials, n_explore = 20).
 
     Late trials: RLPF's mean reward above GRS's and its spread (std across
-    runs at each late trial, averaged) below GRS's. With the current
-    defaults the spread margin over seed0 = 0, 100, .., 900 was 0.08-0.13 on
-    [0, 5] and 0.01-0.06 on [0, 10].
+    runs at each late trial, averaged) below GRS's. Measured when written,
+    the spread margin over seed0 = 0, 100, .., 900 was 0.14-0.17 on [0, 5]
+    and 0.07-0.12 on [0, 10].
     """
     result = figure2.run(runs=50, bounds=bounds)
     assert result.late_reward("rlpf").mean > result.late_reward("grs").mean

@@ -74,7 +74,9 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="runs of Figure 2 and seeds behind every count (default 50; 20 with --quick)",
     )
-    rep.add_argument("--quick", action="store_true", help="fewer seeds in the sweep: a few seconds")
+    rep.add_argument(
+        "--quick", action="store_true", help="20 runs instead of 50 and a thinner sweep (seconds)"
+    )
     rep.add_argument("--seed", type=_at_least(0), default=None, help="first seed (default 0)")
     rep.add_argument("--no-progress", action="store_true", help="no progress bar")
     rep.set_defaults(run=_reproduce)
