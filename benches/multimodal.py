@@ -1,0 +1,220 @@
+"""Multimodal benchmark: how many of the global optima each method finds.
+
+Functions with several known global optima, from the CEC 2013 niching
+benchmark (X. Li, A. Engelbrecht, M. Epitropakis, "Benchmark functions for CEC
+2013 special session and competition on niching methods for multimodal
+function optimization", 2013), plus a 3D product of its Equal Maxima function.
+For each function, at a fixed budget of evaluations, the *peak ratio* is the
+fraction of global optima found within an accuracy ε of the optimal value,
+counted as in the CEC 2013 code (``how_many_goptima``): the evaluated points
+within ε are taken best first, and a point more than the niche radius r from
+every point already taken marks a new optimum.
+
+Methods, each over the same budget and seeds, every evaluated point counted:
+
+- RLPF with its defaults (the local noise scale) and with the paper's
+  global schedule (``noise_scale="global"``), asking 20 trials at a time;
+- RLPF's own answer, ``opt.modes()``, counted the same way;
+- GRS, global random sampling;
+- CMA-ES with restarts and increasing population (IPOP; Auger & Hansen 2005),
+  pycma's ``cma.fmin2(..., restarts=9, incpopsize=2)``.
+
+Run:  python benches/multimodal.py [--seeds 20] [--quick] [--json out.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+import rlpf
+
+ACCURACIES = (1e-1, 1e-2, 1e-3, 1e-4, 1e-5)
+
+
+@dataclass(frozen=True)
+class Problem:
+    name: str
+    f: Callable[[np.ndarray], np.ndarray]  # (n, d) -> (n,), maximised
+    bounds: list[tuple[float, float]]
+    optimum: float
+    n_optima: int
+    radius: float
+    budget: int
+
+
+def equal_maxima(x: np.ndarray) -> np.ndarray:
+    """CEC 2013 F2: sin^6(5πx) on [0, 1], five optima of value 1."""
+    return np.prod(np.sin(5.0 * np.pi * x) ** 6, axis=1)
+
+
+def himmelblau(x: np.ndarray) -> np.ndarray:
+    """CEC 2013 F4: 200 − (x² + y − 11)² − (x + y² − 7)² on [−6, 6]², four optima of value 200."""
+    a, b = x[:, 0], x[:, 1]
+    return 200.0 - (a**2 + b - 11.0) ** 2 - (a + b**2 - 7.0) ** 2
+
+
+def six_hump_camel(x: np.ndarray) -> np.ndarray:
+    """CEC 2013 F5: the negated six-hump camel back, two optima of value 1.031628453489877."""
+    a, b = x[:, 0], x[:, 1]
+    return -4.0 * ((4.0 - 2.1 * a**2 + a**4 / 3.0) * a**2 + a * b + (4.0 * b**2 - 4.0) * b**2)
+
+
+def shubert(x: np.ndarray) -> np.ndarray:
+    """CEC 2013 F6: −∏ Σ_j j·cos((j+1)x_i + j) on [−10, 10]², 18 optima of value 186.7309."""
+    j = np.arange(1, 6, dtype=np.float64)
+    terms = j * np.cos((j + 1.0) * x[:, :, None] + j)
+    return -np.prod(terms.sum(axis=2), axis=1)
+
+
+PROBLEMS = [
+    Problem("Equal Maxima 1D (F2)", equal_maxima, [(0.0, 1.0)], 1.0, 5, 0.01, 10_000),
+    Problem("Himmelblau 2D (F4)", himmelblau, [(-6.0, 6.0)] * 2, 200.0, 4, 0.01, 20_000),
+    Problem(
+        "Six-hump camel 2D (F5)",
+        six_hump_camel,
+        [(-1.9, 1.9), (-1.1, 1.1)],
+        1.031628453489877,
+        2,
+        0.5,
+        20_000,
+    ),
+    Problem("Shubert 2D (F6)", shubert, [(-10.0, 10.0)] * 2, 186.7309088310239, 18, 0.5, 40_000),
+    Problem("Equal Maxima 3D, [0, 0.4]³", equal_maxima, [(0.0, 0.4)] * 3, 1.0, 8, 0.01, 30_000),
+]
+
+
+def optima_found(thetas: np.ndarray, values: np.ndarray, p: Problem, accuracy: float) -> int:
+    """CEC 2013 ``how_many_goptima``: seeds within ``accuracy``, ``p.radius`` apart."""
+    good = values >= p.optimum - accuracy
+    order = np.argsort(-values[good], kind="stable")
+    seeds: list[np.ndarray] = []
+    for theta in thetas[good][order]:
+        if all(np.linalg.norm(theta - s) > p.radius for s in seeds):
+            seeds.append(theta)
+            if len(seeds) == p.n_optima:
+                break
+    return len(seeds)
+
+
+def run_rlpf(p: Problem, seed: int, **options) -> tuple[np.ndarray, np.ndarray, rlpf.RLPF]:
+    opt = rlpf.RLPF(p.bounds, seed=seed, **options)
+    for _ in range(p.budget // 20):
+        thetas = opt.ask(20)
+        opt.tell(thetas, p.f(thetas))
+    return opt.thetas, opt.rewards, opt
+
+
+def run_grs(p: Problem, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    lo, hi = np.array(p.bounds).T
+    thetas = rng.uniform(lo, hi, size=(p.budget, len(p.bounds)))
+    return thetas, p.f(thetas)
+
+
+def run_ipop(p: Problem, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    import cma
+
+    lo, hi = np.array(p.bounds).T
+    seen_t: list[np.ndarray] = []
+    seen_v: list[float] = []
+
+    d = len(lo)
+
+    # Search the unit cube, mapped onto the box, so one σ0 fits every dimension.
+    # pycma does not run in 1D, so a 1D problem gets a second, ignored coordinate.
+    def cost(u: np.ndarray) -> float:
+        x = lo + (hi - lo) * np.clip(np.asarray(u, dtype=np.float64)[:d], 0.0, 1.0)
+        if len(seen_v) >= p.budget:
+            return math.inf  # never asked: the budget stops the run first
+        v = float(p.f(x[None, :])[0])
+        seen_t.append(x)
+        seen_v.append(v)
+        return -v
+
+    rng = np.random.default_rng(seed)
+    options = {
+        "bounds": [0.0, 1.0],
+        "maxfevals": p.budget,
+        "seed": seed + 1,
+        "verbose": -9,
+    }
+    remaining = p.budget
+    while remaining > 0:
+        # One IPOP run; if it ends early (all restarts spent), a new one starts elsewhere.
+        x0 = rng.uniform(0.0, 1.0, size=max(d, 2))
+        options["maxfevals"] = remaining
+        cma.fmin2(cost, list(x0), 0.3, options, restarts=9, incpopsize=2, bipop=False)
+        remaining = p.budget - len(seen_v)
+        options["seed"] = int(options["seed"]) + 1000
+    return np.array(seen_t), np.array(seen_v)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--quick", action="store_true", help="3 seeds, a tenth of each budget")
+    parser.add_argument("--json", help="write the results here")
+    args = parser.parse_args(argv)
+    seeds = 3 if args.quick else args.seeds
+    problems = PROBLEMS
+    if args.quick:
+        problems = [
+            Problem(p.name, p.f, p.bounds, p.optimum, p.n_optima, p.radius, p.budget // 10)
+            for p in PROBLEMS
+        ]
+    methods = ["RLPF (local)", "RLPF modes()", "RLPF (global)", "GRS", "CMA-ES IPOP"]
+    results: dict[str, dict[str, list[float]]] = {}
+    for p in problems:
+        ratios = {m: np.zeros((seeds, len(ACCURACIES))) for m in methods}
+        seconds = dict.fromkeys(methods, 0.0)
+        for s in range(seeds):
+            start = time.perf_counter()
+            t, v, opt = run_rlpf(p, s)
+            seconds["RLPF (local)"] += time.perf_counter() - start
+            start = time.perf_counter()
+            modes = opt.modes()
+            mt = np.array([m.theta for m in modes])
+            mv = np.array([m.reward for m in modes])
+            seconds["RLPF modes()"] += time.perf_counter() - start
+            runs = {
+                "RLPF (local)": (t, v),
+                "RLPF modes()": (mt, mv),
+            }
+            start = time.perf_counter()
+            t2, v2, _ = run_rlpf(p, s, noise_scale="global")
+            seconds["RLPF (global)"] += time.perf_counter() - start
+            runs["RLPF (global)"] = (t2, v2)
+            start = time.perf_counter()
+            runs["GRS"] = run_grs(p, s)
+            seconds["GRS"] += time.perf_counter() - start
+            start = time.perf_counter()
+            runs["CMA-ES IPOP"] = run_ipop(p, s)
+            seconds["CMA-ES IPOP"] += time.perf_counter() - start
+            for m, (tt, vv) in runs.items():
+                for k, eps in enumerate(ACCURACIES):
+                    ratios[m][s, k] = optima_found(tt, vv, p, eps) / p.n_optima
+        results[p.name] = {m: ratios[m].mean(axis=0).tolist() for m in methods}
+        print(f"\n{p.name}: {p.n_optima} optima, {p.budget} evaluations, {seeds} seeds")
+        print("| method | " + " | ".join(f"ε={e:g}" for e in ACCURACIES) + " | seconds/run |")
+        print("|---|" + "---|" * (len(ACCURACIES) + 1))
+        for m in methods:
+            cells = " | ".join(f"{x:.2f}" for x in results[p.name][m])
+            print(f"| {m} | {cells} | {seconds[m] / seeds:.2f} |", flush=True)
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(
+                {"seeds": seeds, "accuracies": ACCURACIES, "peak_ratio": results}, fh, indent=1
+            )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
