@@ -8,7 +8,8 @@
 //! (Rechenberg 1973) in the multiplicative form of Kern et al. (2004) and
 //! Auger (2009) for the (1+1)-ES:
 //!
-//! - the child is better than its parent (a success): s_k ← s_k·e^(1/3);
+//! - the child is at least as good as its parent (a success; a tie counts,
+//!   so that on a plateau the steps grow until they leave it): s_k ← s_k·e^(1/3);
 //! - otherwise: s_k ← s_k·e^(−1/12);
 //!
 //! so the scale is stationary at a success rate of 1/5. The child starts
@@ -184,9 +185,11 @@ impl LocalScales {
         let child = match found.and_then(|i| self.pending.remove(i)) {
             Some(Pending { parent, .. }) => {
                 let parent = parent as usize;
-                let success = reward > rewards[parent];
+                // A tie counts as a success: on a plateau the steps grow until
+                // they leave it, instead of freezing where rewards are equal.
+                let success = reward >= rewards[parent];
                 let b = self.better[parent];
-                if success && (b == NO_CHILD || reward > rewards[b as usize]) {
+                if success && (b == NO_CHILD || reward >= rewards[b as usize]) {
                     self.better[parent] = self.scales.len() as u32;
                 }
                 let factor = if success {
@@ -261,6 +264,17 @@ mod tests {
         assert_eq!(ls.scales()[1], 1.0);
         assert_eq!(ls.scales()[2], 1.0);
         assert_eq!(ls.pending(), 0);
+    }
+
+    #[test]
+    fn on_a_plateau_the_scale_grows() {
+        let mut ls = LocalScales::default();
+        ls.told(&[0.0], 1.0, &[]);
+        ls.asked(&[0.5], 0);
+        ls.scales[0] = 0.5;
+        ls.told(&[0.5], 1.0, &[1.0]); // a tie: a success
+        assert_eq!(ls.scales()[0], 0.5 * SUCCESS_FACTOR);
+        assert_eq!(ls.tip(0), 1, "the tying child continues the lineage");
     }
 
     #[test]
