@@ -15,6 +15,7 @@ Methods, each over the same budget and seeds, every evaluated point counted:
 - RLPF with its defaults (the local noise scale) and with the paper's
   global schedule (``noise_scale="global"``), asking 20 trials at a time;
 - RLPF's own answer, ``opt.modes()``, counted the same way;
+- RLPF with ``beta=5``: a flatter g, which spreads the effort over more modes;
 - GRS, global random sampling;
 - CMA-ES with restarts and increasing population (IPOP; Auger & Hansen 2005),
   pycma's ``cma.fmin2(..., restarts=9, incpopsize=2)``.
@@ -170,7 +171,14 @@ def main(argv: list[str] | None = None) -> int:
             Problem(p.name, p.f, p.bounds, p.optimum, p.n_optima, p.radius, p.budget // 10)
             for p in PROBLEMS
         ]
-    methods = ["RLPF (local)", "RLPF modes()", "RLPF (global)", "GRS", "CMA-ES IPOP"]
+    methods = [
+        "RLPF (local)",
+        "RLPF modes()",
+        "RLPF (global)",
+        "RLPF (local, β = 5)",
+        "GRS",
+        "CMA-ES IPOP",
+    ]
     results: dict[str, dict[str, list[float]]] = {}
     for p in problems:
         ratios = {m: np.zeros((seeds, len(ACCURACIES))) for m in methods}
@@ -192,6 +200,10 @@ def main(argv: list[str] | None = None) -> int:
             t2, v2, _ = run_rlpf(p, s, noise_scale="global")
             seconds["RLPF (global)"] += time.perf_counter() - start
             runs["RLPF (global)"] = (t2, v2)
+            start = time.perf_counter()
+            t3, v3, _ = run_rlpf(p, s, beta=5.0)
+            seconds["RLPF (local, β = 5)"] += time.perf_counter() - start
+            runs["RLPF (local, β = 5)"] = (t3, v3)
             start = time.perf_counter()
             runs["GRS"] = run_grs(p, s)
             seconds["GRS"] += time.perf_counter() - start
