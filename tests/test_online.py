@@ -191,7 +191,7 @@ def test_returns_the_optimizer_and_checkpoints_on_return(tmp_path: Path) -> None
     assert opt.trials == 120 and len(opt) == 120
     assert rlpf.RLPF.load(path).to_bytes() == opt.to_bytes()
     assert stats.told == 120 and stats.failed == 0
-    assert stats.checkpoints == 3  # at 50, 100 and on return
+    assert stats.checkpoints == 4  # at the start, at 50, at 100 and on return
 
 
 def test_without_checkpoint_same_as_plain_loop() -> None:
@@ -348,3 +348,25 @@ def test_bad_types() -> None:
         run(object(), bowl, 10)  # type: ignore[arg-type]
     with pytest.raises(TypeError, match="trial"):
         run(make(), 3.0, 10)  # type: ignore[arg-type]
+
+
+def test_a_checkpoint_changed_by_someone_else_is_detected(tmp_path: Path) -> None:
+    path = tmp_path / "run.rlpf"
+    calls = [0]
+
+    def trial(t: NDArray[np.float64]) -> float:
+        calls[0] += 1
+        if calls[0] == EVERY + 10:
+            make().save(path)  # another run writing to the same file
+            raise KeyboardInterrupt
+        return bowl(t)
+
+    with pytest.raises(RuntimeError, match="changed by someone else"):
+        run(make(), trial, N, checkpoint=path, every=EVERY)
+
+
+def test_missing_folder_for_the_checkpoint_fails_at_the_start(tmp_path: Path) -> None:
+    rec = Recorder(bowl)
+    with pytest.raises(OSError):
+        run(make(), rec, 5, checkpoint=tmp_path / "no" / "c")
+    assert rec.calls == 0

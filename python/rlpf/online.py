@@ -19,14 +19,16 @@ so that nothing told is lost and a resumed run continues exactly::
 
 The checkpoint
 --------------
-``opt.save(checkpoint)`` (temporary file, fsync, rename) runs every ``every``
-completed trials and on every exit: return, exception, KeyboardInterrupt. On
-exit it holds the state right after the last completed trial, as if the
-interrupted one had never been asked. An ask advances the generator, so
-that state is not the optimiser's own at that moment; :func:`run` rebuilds
-it by replaying, from the last periodic checkpoint, the few trials completed
-since (their θ and rewards are kept, O(d) per trial, and the replay checks
-every θ against the one asked). A run interrupted anywhere and resumed with
+``opt.save(checkpoint)`` (temporary file, fsync, rename) runs at the start,
+every ``every`` completed trials and on every exit: return, exception,
+KeyboardInterrupt. On exit it holds the state right after the last
+completed trial, as if the interrupted one had never been asked. An ask
+advances the generator, so that state is not the optimiser's own at that
+moment; :func:`run` rebuilds it by loading the last periodic checkpoint and
+replaying the few trials completed since (their θ and rewards are kept,
+O(d) per trial, and the replay checks every θ against the one asked). The
+cost is one ``save`` per ``every`` trials, O(n) for n particles, and nothing
+else per trial. A run interrupted anywhere and resumed with
 ``RLPF.load`` and :func:`run` therefore asks exactly what the uninterrupted
 run asks, and a hard kill (power cut, SIGKILL) loses at most ``every``
 trials. After an exception keep using the checkpoint, not the in-memory
@@ -126,21 +128,32 @@ class TrialInfo:
 class _Journal:
     """The trials completed since the last checkpoint, to rebuild the exact state.
 
-    ``base`` is the optimiser's ``__reduce__`` at the checkpoint (its bytes,
-    and the callables it uses, if any); every entry is ``(θ, reward)``, or
-    ``(θ, None)`` for a dropped trial whose ask was spent.
+    The base is the checkpoint file itself (written atomically, so it is the
+    state after its tell); every entry is ``(θ, reward)``, or ``(θ, None)``
+    for a dropped trial whose ask was spent. Rebuilding loads the file and
+    replays the entries.
     """
 
-    def __init__(self, opt: RLPF) -> None:
+    def __init__(self, opt: RLPF, path: _Path) -> None:
+        # The callables a state with a callable P_explore or transform must be loaded with.
+        args = cast("tuple[Any, ...]", opt.__reduce__())[1]
+        self.p_explore, self.transform = args[1], args[2]
+        self.path = path
         self.rebase(opt)
 
     def rebase(self, opt: RLPF) -> None:
-        self.base = cast("tuple[Any, ...]", opt.__reduce__())
+        """The file now holds ``opt``'s state."""
+        self.trials = opt.trials
         self.entries: list[tuple[NDArray[np.float64], float | None]] = []
 
     def replay(self) -> RLPF:
-        ctor, args = self.base[0], self.base[1]
-        opt: RLPF = ctor(*args)
+        from ._rlpf import RLPF
+
+        opt = RLPF.load(self.path, p_explore=self.p_explore, transform=self.transform)
+        if opt.trials != self.trials:
+            raise RuntimeError(
+                f"checkpoint: {os.fspath(self.path)!r} was changed by someone else during the run"
+            )
         for theta, reward in self.entries:
             again = opt.ask()
             if not np.array_equal(again, theta):
@@ -199,8 +212,8 @@ def run(
     n_trials:
         Trials to tell in this call (dropped trials do not count).
     checkpoint:
-        A file path: ``opt.save`` writes it every ``every`` completed trials
-        and on any exit, holding the state after the last completed trial
+        A file path: ``opt.save`` writes it at the start, every ``every``
+        completed trials and on any exit, holding the state after the last completed trial
         (see the module docs). None: no checkpoints.
     every:
         Completed trials (told or dropped) between periodic checkpoints.
@@ -262,7 +275,7 @@ def run(
         raise TypeError(f"callback must be callable, got {callback!r}")
     counts = stats if stats is not None else RunStats()
 
-    journal = _Journal(opt) if checkpoint is not None else None
+    journal: _Journal | None = None
     # Where the loop is, for the exit checkpoint: "clean" (no ask outstanding),
     # "asked" (an ask may be outstanding), "telling" (`pending` may be told).
     phase = "clean"
@@ -276,8 +289,7 @@ def run(
 
     def exact_state() -> RLPF:
         """The state after the last completed trial (module docs, "The checkpoint")."""
-        assert journal is not None
-        if phase == "clean":
+        if phase == "clean" or journal is None:
             return opt
         before = journal.replay()
         if phase == "telling" and not (journal.entries and journal.entries[-1] is pending):
@@ -290,6 +302,9 @@ def run(
 
     bar = tqdm(total=total, disable=not progress, desc="rlpf", unit="trial")
     try:
+        if checkpoint is not None:
+            write_checkpoint(opt)  # the base the exit checkpoint is rebuilt from
+            journal = _Journal(opt, checkpoint)
         while told_here < total:
             phase = "asked"
             theta = opt.ask()
