@@ -74,7 +74,10 @@ proptest! {
     fn shift_weights_are_reward_minus_running_min(
         rewards in prop::collection::vec(-1e6f64..1e6, 2..100),
     ) {
-        let cfg = Config::new(&[(0.0, 1.0)]).unwrap().transform(Transform::Shift);
+        let cfg = Config::new(&[(0.0, 1.0)])
+            .unwrap()
+            .transform(Transform::Shift)
+            .sharing(false); // every particle shares one cell here
         let mut opt = Rlpf::new(cfg).unwrap();
         for &r in &rewards {
             opt.tell(&[0.5], r).unwrap();

@@ -31,6 +31,9 @@ for ε0, λ, g or P_explore after the initial phase; see the README):
 - ``noise_scale="local"``: each particle carries its own noise scale, adapted
   by the 1/5th success rule, so every mode is refined on its own clock; or
   "global", the paper's single schedule ε_n = ε0·λ^(n−L−1).
+- ``sharing=True``: divide each particle's weight by the number of particles
+  already told in its cell (cells of width eps0), so equally good optima share
+  the effort instead of the first-found one taking it all (fitness sharing).
 - ``decay=None``: λ in ε_n = ε0·λ^(n−L−1); None is 1 with the local noise
   scale and 0.999 with the global one.
 - ``transform="exp"``: g, one of "identity" (g = R, needs R > 0), "shift"

@@ -55,6 +55,7 @@ class RLPF:
         boundary: str = "reflect",
         noise: str = "gaussian",
         noise_scale: str = "local",
+        sharing: bool = True,
         maximize: bool = True,
     ) -> None: ...
     @overload

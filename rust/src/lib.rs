@@ -17,7 +17,7 @@
 //! | Θ, line 7 | [`bounds`] |
 //! | S, lines 2, 24–25 | [`particles`] |
 //! | P_explore(n), lines 4–7 | [`schedule`] |
-//! | g, line 11 | [`transform`] |
+//! | g, line 11 | [`transform`]; sharing within niches in [`niche`] |
 //! | h and h⁻¹, lines 10–17 | [`cdf`] |
 //! | ε_n, lines 18–19 | [`noise`]; a per-particle scale in [`local_scale`] |
 //! | SIR resampling, section 5 | [`resample`] |
@@ -52,6 +52,7 @@ pub mod checkpoint;
 pub mod error;
 pub mod local_scale;
 pub mod modes;
+pub mod niche;
 pub mod noise;
 pub mod particles;
 pub mod resample;

@@ -42,6 +42,7 @@ use crate::bounds::Bounds;
 use crate::cdf::Cdf;
 use crate::error::{Error, Result};
 use crate::local_scale::{LocalScales, NoiseScale};
+use crate::niche::Niches;
 use crate::noise::{Boundary, Noise, NoiseKind};
 use crate::particles::ParticleSet;
 use crate::resample::Resampling;
@@ -87,6 +88,7 @@ pub struct Config {
     eps0: Option<Vec<f64>>,
     decay: Option<f64>,
     noise_scale: NoiseScale,
+    sharing: bool,
     transform: Transform,
     boundary: Boundary,
     variant: Variant,
@@ -111,6 +113,7 @@ impl Config {
             eps0: None,
             decay: None,
             noise_scale: NoiseScale::default(),
+            sharing: true,
             transform: Transform::default(),
             boundary: Boundary::default(),
             variant: Variant::default(),
@@ -166,6 +169,13 @@ impl Config {
     /// the paper's global schedule alone ([`crate::local_scale`]).
     pub fn noise_scale(mut self, s: NoiseScale) -> Self {
         self.noise_scale = s;
+        self
+    }
+
+    /// Divide each weight by the crowding of its cell of width ε0 when it is
+    /// told ([`crate::niche`]; default on). Not with the external transform.
+    pub fn sharing(mut self, on: bool) -> Self {
+        self.sharing = on;
         self
     }
 
@@ -241,6 +251,11 @@ impl Config {
         self.variant
     }
 
+    /// Whether weights are shared within niches.
+    pub fn shares(&self) -> bool {
+        self.sharing && self.transform != Transform::External
+    }
+
     /// The noise scale.
     pub fn noise_scale_kind(&self) -> NoiseScale {
         self.noise_scale
@@ -314,6 +329,9 @@ pub struct Rlpf {
     effective: Vec<f64>,
     // NoiseScale::Local only: each particle's scale and the open asks.
     local: LocalScales,
+    // Sharing only: the particles per cell, and each particle's m_i.
+    niches: Niches,
+    crowding: Vec<u32>,
     cdf: Cdf,
     weighting: Weighting,
     #[cfg_attr(feature = "serde", serde(with = "rng_state"))]
@@ -334,6 +352,8 @@ pub struct Rlpf {
 #[derive(Debug, Clone, Default)]
 struct Scratch {
     indices: Vec<usize>,
+    // Sharing: (cell key, m) of each particle of the tell in progress.
+    cells: Vec<(u64, u32)>,
     particles: Option<ParticleSet>,
 }
 
@@ -357,6 +377,8 @@ impl Rlpf {
             particles: ParticleSet::with_capacity(d, cap),
             effective: Vec::with_capacity(if sir { cap } else { 0 }),
             local: LocalScales::with_capacity(if local { cap } else { 0 }),
+            niches: Niches::default(),
+            crowding: Vec::new(),
             cdf: Cdf::with_capacity(cap),
             weighting: Weighting::new(config.transform),
             rng: Xoshiro256PlusPlus::seed_from_u64(config.seed),
@@ -443,7 +465,10 @@ impl Rlpf {
         // half an ulp of the running sum would read as 0 there.
         match self.config.transform {
             Transform::External => self.cdf.weight(i),
-            _ => self.weighting.weight(self.weighted()[i]),
+            _ => {
+                let m = self.crowding.get(i).map_or(1.0, |&m| m as f64);
+                self.weighting.stored(self.weighted()[i]) / m + self.weighting.offset()
+            }
         }
     }
 
@@ -695,6 +720,33 @@ impl Rlpf {
             }
         }
         let n = self.len();
+        // Sharing: each row's m, read without changing the counts (a rejected
+        // tell leaves them as they were); rows of a batch that share a cell
+        // count the earlier ones.
+        let sharing = self.config.shares();
+        let mut cells = core::mem::take(&mut self.scratch.cells);
+        cells.clear();
+        if sharing {
+            let b = &self.config.bounds;
+            for theta in thetas.chunks_exact(self.dim()) {
+                let key = Niches::key(theta, b.low(), self.noise.eps0());
+                cells.push((key, self.niches.count(key) + 1));
+            }
+            if m > 1 {
+                let mut order = core::mem::take(&mut self.scratch.indices);
+                order.clear();
+                order.extend(0..m);
+                order.sort_unstable_by_key(|&i| (cells[i].0, i));
+                for w in 1..m {
+                    let (prev, i) = (order[w - 1], order[w]);
+                    if cells[prev].0 == cells[i].0 {
+                        cells[i].1 = cells[prev].1 + 1;
+                    }
+                }
+                self.scratch.indices = order;
+            }
+        }
+        let share = |i: usize| cells.get(i).map_or(1.0, |&(_, m)| m as f64);
         if let Some(w) = weights {
             let total = self.cdf.total() + w.iter().sum::<f64>();
             if !total.is_finite() {
@@ -708,7 +760,7 @@ impl Rlpf {
             // The common case: append tentatively, one g(R) per reward, and roll back on a bad weight.
             let (c, mark) = (weighting.offset(), self.cdf.mark());
             for (i, &r) in rewards.iter().enumerate() {
-                let u = weighting.stored(self.user(r));
+                let u = weighting.stored(self.user(r)) / share(i);
                 if !(u + c).is_finite() || u + c <= 0.0 {
                     self.cdf.rollback(mark);
                     return Err(Error::InvalidWeight {
@@ -770,6 +822,11 @@ impl Rlpf {
             if let Some(w) = weights {
                 self.cdf.push(w[i]);
             }
+            if sharing {
+                let m = self.niches.add(cells[i].0);
+                debug_assert_eq!(m, cells[i].1);
+                self.crowding.push(m);
+            }
             if self.told == 0 || r > self.best_reward {
                 self.best_reward = r;
                 self.best_theta.clear();
@@ -777,6 +834,7 @@ impl Rlpf {
             }
             self.told += 1;
         }
+        self.scratch.cells = cells;
         if rebuild && !external {
             self.rebuild_cdf();
         }
@@ -817,7 +875,13 @@ impl Rlpf {
     fn rebuild_cdf(&mut self) {
         let w = self.weighting;
         let mut cdf = core::mem::take(&mut self.cdf);
-        cdf.rebuild(self.weighted().iter().map(|&r| w.stored(r)));
+        let m = |i: usize| self.crowding.get(i).map_or(1.0, |&m| m as f64);
+        cdf.rebuild(
+            self.weighted()
+                .iter()
+                .enumerate()
+                .map(|(i, &r)| w.stored(r) / m(i)),
+        );
         self.cdf = cdf;
     }
 
@@ -858,6 +922,20 @@ impl Rlpf {
         self.particles.gather(&indices, &mut spare);
         if self.config.noise_scale == NoiseScale::Local {
             self.local.gather(&indices);
+        }
+        if self.config.shares() {
+            // The copies carry the mean weight, unshared; their cells stay crowded.
+            self.niches.clear();
+            for i in 0..m {
+                let key = Niches::key(
+                    self.particles.theta(i),
+                    self.config.bounds.low(),
+                    self.noise.eps0(),
+                );
+                self.niches.add(key);
+            }
+            self.crowding.clear();
+            self.crowding.resize(m, 1);
         }
         self.scratch.particles = Some(spare);
         self.effective.clear();
@@ -909,6 +987,13 @@ impl Rlpf {
             .is_consistent(n, self.config.noise_scale == NoiseScale::Local)
         {
             return bad("local noise scales do not match the particle count");
+        }
+        let crowding = if self.config.shares() { n } else { 0 };
+        if self.crowding.len() != crowding
+            || self.crowding.contains(&0)
+            || !self.niches.is_consistent()
+        {
+            return bad("sharing counts do not match the particle count");
         }
         if self.noise.eps0().len() != d
             || Noise::new(

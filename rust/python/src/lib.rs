@@ -303,7 +303,7 @@ impl PyRlpf {
     #[pyo3(signature = (
         bounds, *, seed=None, n_explore=None, p_explore=None, eps0=None, decay=None,
         transform=None, beta=rlpf::transform::DEFAULT_BETA, relative_beta=true, power=2.0, variant="sis", resampling="systematic",
-        capacity=None, ess_threshold=0.5, boundary="reflect", noise="gaussian", noise_scale="local", maximize=true
+        capacity=None, ess_threshold=0.5, boundary="reflect", noise="gaussian", noise_scale="local", sharing=true, maximize=true
     ))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -324,6 +324,7 @@ impl PyRlpf {
         boundary: &str,
         noise: &str,
         noise_scale: &str,
+        sharing: bool,
         maximize: bool,
     ) -> PyResult<Self> {
         let (b, shape) = floats(bounds, "bounds")?;
@@ -437,6 +438,7 @@ impl PyRlpf {
             noise_scale,
             &[("global", NoiseScale::Global), ("local", NoiseScale::Local)],
         )?);
+        cfg = cfg.sharing(sharing);
         if !maximize {
             cfg = cfg.minimize();
         }
