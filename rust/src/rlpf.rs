@@ -173,7 +173,8 @@ impl Config {
     }
 
     /// Divide each weight by the crowding of its cell of width ε0 when it is
-    /// told ([`crate::niche`]; default on). Not with the external transform.
+    /// told ([`crate::niche`]; default on). Not with the shift or the
+    /// external transform.
     pub fn sharing(mut self, on: bool) -> Self {
         self.sharing = on;
         self
@@ -253,7 +254,9 @@ impl Config {
 
     /// Whether weights are shared within niches.
     pub fn shares(&self) -> bool {
-        self.sharing && self.transform != Transform::External
+        // The shift adds its offset to every stored value, which may be
+        // negative: only transforms without an offset can be divided.
+        self.sharing && !matches!(self.transform, Transform::External | Transform::Shift)
     }
 
     /// The noise scale.
@@ -466,8 +469,8 @@ impl Rlpf {
         match self.config.transform {
             Transform::External => self.cdf.weight(i),
             _ => {
-                let m = self.crowding.get(i).map_or(1.0, |&m| m as f64);
-                self.weighting.stored(self.weighted()[i]) / m + self.weighting.offset()
+                let m = self.crowding.get(i).map_or(1, |&m| m);
+                shared(self.weighting.stored(self.weighted()[i]), m) + self.weighting.offset()
             }
         }
     }
@@ -746,7 +749,7 @@ impl Rlpf {
                 self.scratch.indices = order;
             }
         }
-        let share = |i: usize| cells.get(i).map_or(1.0, |&(_, m)| m as f64);
+        let share = |i: usize| cells.get(i).map_or(1, |&(_, m)| m);
         if let Some(w) = weights {
             let total = self.cdf.total() + w.iter().sum::<f64>();
             if !total.is_finite() {
@@ -760,7 +763,7 @@ impl Rlpf {
             // The common case: append tentatively, one g(R) per reward, and roll back on a bad weight.
             let (c, mark) = (weighting.offset(), self.cdf.mark());
             for (i, &r) in rewards.iter().enumerate() {
-                let u = weighting.stored(self.user(r)) / share(i);
+                let u = shared(weighting.stored(self.user(r)), share(i));
                 if !(u + c).is_finite() || u + c <= 0.0 {
                     self.cdf.rollback(mark);
                     return Err(Error::InvalidWeight {
@@ -875,12 +878,12 @@ impl Rlpf {
     fn rebuild_cdf(&mut self) {
         let w = self.weighting;
         let mut cdf = core::mem::take(&mut self.cdf);
-        let m = |i: usize| self.crowding.get(i).map_or(1.0, |&m| m as f64);
+        let m = |i: usize| self.crowding.get(i).map_or(1, |&m| m);
         cdf.rebuild(
             self.weighted()
                 .iter()
                 .enumerate()
-                .map(|(i, &r)| w.stored(r) / m(i)),
+                .map(|(i, &r)| shared(w.stored(r), m(i))),
         );
         self.cdf = cdf;
     }
@@ -1052,6 +1055,18 @@ mod rng_state {
 
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Xoshiro256PlusPlus, D::Error> {
         <[u8; 32]>::deserialize(d).map(Xoshiro256PlusPlus::from_seed)
+    }
+}
+
+/// A stored weight divided by its niche's count m; unshared where the
+/// division would underflow to 0 (subnormal weights), so it stays > 0.
+#[inline]
+fn shared(u: f64, m: u32) -> f64 {
+    let w = u / m as f64;
+    if w > 0.0 {
+        w
+    } else {
+        u
     }
 }
 
