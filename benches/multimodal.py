@@ -12,10 +12,12 @@ every point already taken marks a new optimum.
 
 Methods, each over the same budget and seeds, every evaluated point counted:
 
-- RLPF with its defaults (the local noise scale) and with the paper's
-  global schedule (``noise_scale="global"``), asking 20 trials at a time;
+- RLPF with its defaults (the local noise scale and sharing), asking 20
+  trials at a time;
 - RLPF's own answer, ``opt.modes()``, counted the same way;
-- RLPF with ``beta=5``: a flatter g, which spreads the effort over more modes;
+- RLPF without sharing (``sharing=False``), the local noise scale alone;
+- RLPF as in the paper: the global schedule and no sharing
+  (``noise_scale="global", sharing=False``);
 - GRS, global random sampling;
 - CMA-ES with restarts and increasing population (IPOP; Auger & Hansen 2005),
   pycma's ``cma.fmin2(..., restarts=9, incpopsize=2)``.
@@ -171,14 +173,11 @@ def main(argv: list[str] | None = None) -> int:
             Problem(p.name, p.f, p.bounds, p.optimum, p.n_optima, p.radius, p.budget // 10)
             for p in PROBLEMS
         ]
-    methods = [
-        "RLPF (local)",
-        "RLPF modes()",
-        "RLPF (global)",
-        "RLPF (local, β = 5)",
-        "GRS",
-        "CMA-ES IPOP",
-    ]
+    variants = {
+        "RLPF, no sharing": {"sharing": False},
+        "RLPF, paper schedule": {"noise_scale": "global", "sharing": False},
+    }
+    methods = ["RLPF", "RLPF modes()", *variants, "GRS", "CMA-ES IPOP"]
     results: dict[str, dict[str, list[float]]] = {}
     for p in problems:
         ratios = {m: np.zeros((seeds, len(ACCURACIES))) for m in methods}
@@ -186,24 +185,18 @@ def main(argv: list[str] | None = None) -> int:
         for s in range(seeds):
             start = time.perf_counter()
             t, v, opt = run_rlpf(p, s)
-            seconds["RLPF (local)"] += time.perf_counter() - start
+            seconds["RLPF"] += time.perf_counter() - start
             start = time.perf_counter()
             modes = opt.modes()
             mt = np.array([m.theta for m in modes])
             mv = np.array([m.reward for m in modes])
             seconds["RLPF modes()"] += time.perf_counter() - start
-            runs = {
-                "RLPF (local)": (t, v),
-                "RLPF modes()": (mt, mv),
-            }
-            start = time.perf_counter()
-            t2, v2, _ = run_rlpf(p, s, noise_scale="global")
-            seconds["RLPF (global)"] += time.perf_counter() - start
-            runs["RLPF (global)"] = (t2, v2)
-            start = time.perf_counter()
-            t3, v3, _ = run_rlpf(p, s, beta=5.0)
-            seconds["RLPF (local, β = 5)"] += time.perf_counter() - start
-            runs["RLPF (local, β = 5)"] = (t3, v3)
+            runs = {"RLPF": (t, v), "RLPF modes()": (mt, mv)}
+            for name, options in variants.items():
+                start = time.perf_counter()
+                tv, vv, _ = run_rlpf(p, s, **options)
+                seconds[name] += time.perf_counter() - start
+                runs[name] = (tv, vv)
             start = time.perf_counter()
             runs["GRS"] = run_grs(p, s)
             seconds["GRS"] += time.perf_counter() - start
