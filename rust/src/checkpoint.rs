@@ -7,6 +7,20 @@
 //! checksum and every invariant of the state, so foreign, truncated,
 //! corrupted or wrong-version bytes give [`Error::Decode`] saying which.
 //!
+//! | bytes | field |
+//! |---|---|
+//! | 0..4 | magic `RLPF` |
+//! | 4..6 | format version, u16 LE ([`FORMAT_VERSION`]) |
+//! | 6..14 | payload length, u64 LE |
+//! | 14..22 | FNV-1a 64 of the payload, u64 LE |
+//! | 22.. | payload (postcard) |
+//!
+//! The version changes with every change of the payload's layout; a build
+//! reads its own version and refuses any other by name ("older" or
+//! "newer"), never guessing at a layout. Decoding allocates in proportion to
+//! the input: a length that claims more elements than bytes remain is not
+//! trusted for preallocation, and the checksum is verified first.
+//!
 //! # Example
 //! ```
 //! let mut a = rlpf::Rlpf::new(rlpf::Config::new(&[(0.0, 1.0)]).unwrap().seed(3)).unwrap();
@@ -24,8 +38,10 @@
 
 use alloc::vec::Vec;
 
+use crate::bounds::Bounds;
 use crate::error::{Error, Result};
 use crate::rlpf::Rlpf;
+use crate::transform::Transform;
 
 /// The first bytes of every checkpoint.
 pub const MAGIC: [u8; 4] = *b"RLPF";
@@ -86,10 +102,23 @@ impl Rlpf {
         if fnv1a(payload) != sum {
             return Err(err("checksum mismatch (corrupted bytes)"));
         }
-        let mut state: Rlpf =
-            postcard::from_bytes(payload).map_err(|_| err("payload does not decode"))?;
+        let (mut state, rest): (Rlpf, &[u8]) =
+            postcard::take_from_bytes(payload).map_err(|_| err("payload does not decode"))?;
+        if !rest.is_empty() {
+            return Err(err("payload has bytes after the state"));
+        }
         state.reindex();
-        state.check_state()?;
+        // The box first: every other check measures against it.
+        let b = state.config().bounds();
+        if b.dim() == 0 || Bounds::from_vecs(b.low().to_vec(), b.high().to_vec()).is_err() {
+            return Err(err("the bounds are not a valid box"));
+        }
+        // Options that do not validate are a damaged checkpoint, not a caller's mistake.
+        state.check_state().map_err(|e| match e {
+            Error::Decode { .. } => e,
+            _ => err("the configuration in the checkpoint is invalid"),
+        })?;
+        check_restored(&state)?;
         Ok(state)
     }
 
@@ -110,17 +139,71 @@ impl Rlpf {
     }
 }
 
+// Counters above this are corruption (2^62 trials would take millennia), and
+// would overflow on the next ask.
+const MAX_COUNTER: u64 = 1 << 62;
+
+/// The checks of a decoded state that the public API can make, beyond
+/// `check_state`: the best particle, the capacity, the weights, and the CDF
+/// against a fresh rebuild from the weights.
+fn check_restored(state: &Rlpf) -> Result<()> {
+    let bad = |reason| Err(Error::Decode { reason });
+    let n = state.len();
+    let bounds = state.config().bounds();
+    if state.trials() > MAX_COUNTER || state.told() > MAX_COUNTER {
+        return bad("counters are out of range");
+    }
+    if let Some((theta, reward)) = state.best() {
+        if !(bounds.contains(theta) && reward.is_finite()) {
+            return bad("the best particle lies outside the bounds or has a non-finite reward");
+        }
+    }
+    if state.config().capacity_limit().is_some_and(|c| n > c) {
+        return bad("more particles than the capacity");
+    }
+    if state
+        .local_scales()
+        .iter()
+        .any(|s| !(s.is_finite() && *s > 0.0))
+    {
+        return bad("a local noise scale is not finite and > 0");
+    }
+    // Every weight g(R_i) valid, and the prefix sums those of the weights:
+    // H(k) − H(k−1) = w_k up to the rounding of a running sum. A caller's
+    // weight (external transform) is read back from the prefix sums, where
+    // one far below the running sum rounds to 0.
+    let cdf = state.cdf();
+    let tolerance = 1e-6 * cdf.total();
+    let external = state.config().transform_kind() == Transform::External;
+    for i in 0..n {
+        let w = state.weight(i);
+        if !(w.is_finite() && (w > 0.0 || external && w == 0.0)) {
+            return bad("a weight is not finite and > 0");
+        }
+        let gap = (cdf.weight(i) - w).abs();
+        if gap.is_nan() || gap > tolerance {
+            return bad("the CDF does not match the weights");
+        }
+    }
+    Ok(())
+}
+
 /// Writes `bytes` to `path` atomically: a temporary file in the same
 /// folder, flushed to disk, then renamed over `path`. A crash leaves either
-/// the old file or the new one, never a partial file.
+/// the old file or the new one, never a partial file. Concurrent writers to
+/// one path (threads or processes) each use their own temporary file, and
+/// the last rename wins.
 #[cfg(feature = "std")]
 pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
+    use core::sync::atomic::{AtomicU64, Ordering};
     use std::io::Write;
+    static WRITES: AtomicU64 = AtomicU64::new(0);
     let mut name = path
         .file_name()
         .map(|n| n.to_os_string())
         .unwrap_or_default();
-    name.push(alloc::format!(".tmp{}", std::process::id()));
+    let n = WRITES.fetch_add(1, Ordering::Relaxed);
+    name.push(alloc::format!(".tmp{}-{n}", std::process::id()));
     let tmp = path.with_file_name(name);
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
@@ -179,7 +262,58 @@ mod tests {
         assert!(reason(&flipped).contains("checksum"));
         let mut newer = bytes.clone();
         newer[4] = 99;
-        assert!(reason(&newer).contains("version"));
+        assert!(reason(&newer).contains("newer"));
+        let mut older = bytes.clone();
+        older[4..6].copy_from_slice(&(FORMAT_VERSION - 1).to_le_bytes());
+        assert!(reason(&older).contains("older"));
+        assert!(reason(b"").contains("magic"));
+        assert!(reason(b"RLPF").contains("truncated header"));
+        assert!(reason(&[bytes.as_slice(), b"x"].concat()).contains("trailing"));
+    }
+
+    /// `payload` behind a valid header, as a damaged writer would frame it.
+    fn framed(payload: &[u8]) -> Vec<u8> {
+        let mut out = Vec::new();
+        out.extend_from_slice(&MAGIC);
+        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+        out.extend_from_slice(&fnv1a(payload).to_le_bytes());
+        out.extend_from_slice(payload);
+        out
+    }
+
+    #[test]
+    fn a_valid_frame_around_a_bad_payload_is_refused() {
+        let bytes = trained().to_bytes();
+        let payload = &bytes[HEADER..];
+        let reason = |b: &[u8]| match Rlpf::from_bytes(b) {
+            Err(Error::Decode { reason }) => reason,
+            other => panic!("expected a decode error, got {other:?}"),
+        };
+        assert!(reason(&framed(&[payload, &[0]].concat())).contains("after the state"));
+        assert!(reason(&framed(&payload[..payload.len() / 2])).contains("decode"));
+        // A vector length far beyond the input neither allocates it nor decodes.
+        assert!(reason(&framed(&[0xff; 12])).contains("decode"));
+        // Every single-byte change under a matching checksum: an error or a valid state.
+        for at in 0..payload.len() {
+            for delta in [1u8, 0x80] {
+                let mut p = payload.to_vec();
+                p[at] = p[at].wrapping_add(delta);
+                if let Ok(state) = Rlpf::from_bytes(&framed(&p)) {
+                    assert!(check_restored(&state).is_ok());
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn restored_weights_match_their_cdf() {
+        let opt = trained();
+        assert!(check_restored(&opt).is_ok());
+        let back = Rlpf::from_bytes(&opt.to_bytes()).unwrap();
+        for i in 0..back.len() {
+            assert_eq!(back.weight(i), opt.weight(i));
+        }
     }
 
     #[cfg(feature = "std")]
