@@ -33,3 +33,15 @@ def test_readme_commands_match_ci() -> None:
     commands = re.findall(r"```sh\n#[^\n]*\n(.*?)\n```", README.read_text(encoding="utf-8"), re.S)
     assert len(commands) == 2
     assert commands[1] in ci, "CI must run the README's test command"
+
+
+def test_readme_modes_example_finds_the_four_optima() -> None:
+    block = next(b for b in _python_blocks() if "opt.modes(" in b)
+    namespace: dict[str, object] = {}
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(block, str(README), "exec"), namespace)
+    printed = out.getvalue().strip().splitlines()
+    # The example shows its own output in comments: the run prints exactly that.
+    shown = [line[2:] for line in block.splitlines() if line.startswith("# [")]
+    assert printed == shown

@@ -220,7 +220,7 @@ def claims(
 def open_choices(config: dict[str, Any]) -> list[str]:
     """The choices the paper leaves open, as made here (Markdown list items)."""
     defaults = library_defaults()
-    names = ("eps0", "noise_scale", "decay", "transform", "beta", "p_explore")
+    names = ("eps0", "noise_scale", "sharing", "decay", "transform", "beta", "p_explore")
     quoted = "".join(f"\n  - {defaults[name]}" for name in names if name in defaults)
     return [
         "**The 1-D domain.** The paper gives none for its Figure 1 function. rlpf uses "

@@ -72,6 +72,11 @@ RLPF_VARIANTS: tuple[Variant, ...] = (
     Variant("λ = 0.999", {"decay": 0.999}),
     Variant("λ = 1 (no decay)", {"decay": 1.0}),
     Variant("global noise scale (the paper's ε_n = ε0·λ^(n−L−1))", {"noise_scale": "global"}),
+    Variant("no sharing", {"sharing": False}),
+    Variant(
+        "the paper's RLPF: global noise scale, no sharing",
+        {"noise_scale": "global", "sharing": False},
+    ),
     Variant("g = R (identity)", {"transform": "identity"}),
     Variant("g = R − min R + 1% (shift)", {"transform": "shift"}),
     Variant("g = (1 + R)² (power)", {"transform": "power", "power": 2.0}),
