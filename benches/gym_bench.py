@@ -1,0 +1,292 @@
+"""RLPF against CMA-ES and random search on Gymnasium classic control, at equal episode budgets.
+
+    python benches/gym_bench.py [--seeds 10] [--jobs 2] [--envs CartPole-v1,...]
+                                [--json gym_bench.json] [--markdown gym_bench.md] [--quick]
+
+Each method searches the parameters θ of the same policy (:mod:`rlpf.rl`)
+in the same box ``[−scale, scale]^d``, on the same reward: R(θ) is the mean
+return of ``repeats`` episodes, fresh ones for every θ (``seeds="per_theta"``,
+so R is noisy as in ordinary RL, yet a function of θ and the run's seed).
+Every method gets the same budget of episodes; for each (env, method, seed):
+
+- episodes to target: episodes spent up to and including the first trial
+  whose mean return reaches the target (CartPole-v1 500, Pendulum-v1 −200,
+  MountainCarContinuous-v0 90, Acrobot-v1 −100); unreached runs count as
+  "not reached" (the median is reported only if at least half reach it);
+- final return: the best trial's θ, re-evaluated on 10 held-out episodes
+  (seeds never used in training), mean return.
+
+Methods:
+
+- rlpf: :class:`rlpf.RLPF`, the library defaults except the options listed
+  per environment in ``ENVS`` (the paper's global noise schedule, and a
+  short initial phase for the MLP);
+- cmaes: ``cmaes.CMA`` (default population), mean at the centre of the box,
+  σ0 = scale/3, the same bounds; minimises −R; a last partial generation is
+  evaluated but not told;
+- random: θ uniform in the box.
+
+The table of medians over seeds is printed, and written as Markdown and JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import cmaes
+import numpy as np
+
+import rlpf
+import rlpf.rl
+
+HELD_OUT_SEED = 1_000_000
+HELD_OUT_EPISODES = 10
+METHODS = ("rlpf", "cmaes", "random")
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    env: str
+    target: float
+    budget: int  # episodes per run
+    repeats: int  # episodes per trial
+    hidden: tuple[int, ...] = ()
+    squash: str = "clip"
+    scale: float = 1.0
+    rlpf_options: dict[str, Any] = field(default_factory=dict)
+
+
+# RLPF runs the paper's noise schedule, ε_n = ε0·λ^(n−L−1) with the default
+# ε0 (5% of the width) and λ = 0.999 (noise_scale="global"): on these tasks it
+# did better than the library's default local scale in a pilot of 4 seeds
+# (Acrobot-v1: held-out −95 to −113 against −113 to −158; MountainCar: 79 to
+# 98 against 79 to 89). Pendulum-v1 needs a swing-up, which no linear policy
+# does: an MLP with 8 tanh units, and a short initial phase (L = 50, not 10·d).
+GLOBAL = {"noise_scale": "global"}
+ENVS: dict[str, EnvConfig] = {
+    c.env: c
+    for c in [
+        EnvConfig("CartPole-v1", 500.0, budget=600, repeats=3, rlpf_options=GLOBAL),
+        EnvConfig("Acrobot-v1", -100.0, budget=600, repeats=3, rlpf_options=GLOBAL),
+        EnvConfig("MountainCarContinuous-v0", 90.0, budget=600, repeats=3, rlpf_options=GLOBAL),
+        EnvConfig(
+            "Pendulum-v1",
+            -200.0,
+            budget=3000,
+            repeats=3,
+            hidden=(8,),
+            squash="tanh",
+            scale=3.0,
+            rlpf_options={**GLOBAL, "n_explore": 50},
+        ),
+    ]
+}
+
+
+def run_one(config: EnvConfig, method: str, seed: int) -> dict[str, Any]:
+    """One run: returns per-trial mean returns and the held-out return of the best θ."""
+    policy = rlpf.rl.Policy.for_env(config.env, hidden=config.hidden, squash=config.squash)
+    reward = rlpf.rl.EpisodeReturn(
+        config.env, policy, repeats=config.repeats, seed=seed, seeds="per_theta"
+    )
+    bounds = policy.bounds(config.scale)
+    n_trials = config.budget // config.repeats
+    returns: list[float] = []
+    best_theta: np.ndarray | None = None
+    best = -np.inf
+    t0 = time.perf_counter()
+    opt_time = 0.0
+
+    def record(theta: np.ndarray, r: float) -> None:
+        nonlocal best, best_theta
+        returns.append(r)
+        if r > best:
+            best, best_theta = r, theta.copy()
+
+    if method == "rlpf":
+        opt = rlpf.RLPF(bounds, seed=seed, **config.rlpf_options)
+        for _ in range(n_trials):
+            t = time.perf_counter()
+            theta = opt.ask()
+            opt_time += time.perf_counter() - t
+            r = reward(theta)
+            t = time.perf_counter()
+            opt.tell(theta, r)
+            opt_time += time.perf_counter() - t
+            record(theta, r)
+    elif method == "cmaes":
+        es = cmaes.CMA(mean=bounds.mean(axis=1), sigma=config.scale / 3.0, bounds=bounds, seed=seed)
+        while len(returns) < n_trials:
+            solutions = []
+            for _ in range(es.population_size):
+                if len(returns) >= n_trials:
+                    break
+                t = time.perf_counter()
+                theta = es.ask()
+                opt_time += time.perf_counter() - t
+                r = reward(theta)
+                record(theta, r)
+                solutions.append((theta, -r))
+            if len(solutions) == es.population_size:
+                t = time.perf_counter()
+                es.tell(solutions)
+                opt_time += time.perf_counter() - t
+    elif method == "random":
+        rng = np.random.default_rng(seed)
+        for _ in range(n_trials):
+            theta = rng.uniform(bounds[:, 0], bounds[:, 1])
+            record(theta, reward(theta))
+    else:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    wall = time.perf_counter() - t0
+
+    assert best_theta is not None
+    held_out = rlpf.rl.EpisodeReturn(
+        config.env, policy, repeats=HELD_OUT_EPISODES, seed=HELD_OUT_SEED
+    )(best_theta)
+    reached = next((i for i, r in enumerate(returns) if r >= config.target), None)
+    return {
+        "env": config.env,
+        "method": method,
+        "seed": seed,
+        "episodes": n_trials * config.repeats,
+        "final_return": held_out,
+        "best_training_return": best,
+        "episodes_to_target": None if reached is None else (reached + 1) * config.repeats,
+        "wall_s": wall,
+        "optimizer_s": opt_time,
+    }
+
+
+def _median_or_none(values: list[int | None]) -> float | None:
+    """Median counting unreached runs as +inf; None when at least half never reach."""
+    keyed = sorted(np.inf if v is None else float(v) for v in values)
+    m = statistics.median(keyed)
+    return None if not np.isfinite(m) else float(m)
+
+
+def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    out = []
+    for env in dict.fromkeys(r["env"] for r in rows):
+        for method in METHODS:
+            runs = [r for r in rows if r["env"] == env and r["method"] == method]
+            if not runs:
+                continue
+            finals = [r["final_return"] for r in runs]
+            hits = [r["episodes_to_target"] for r in runs]
+            out.append(
+                {
+                    "env": env,
+                    "method": method,
+                    "seeds": len(runs),
+                    "budget": runs[0]["episodes"],
+                    "median_final_return": float(statistics.median(finals)),
+                    "iqr_final_return": [float(q) for q in np.percentile(finals, [25, 75])],
+                    "reached": sum(h is not None for h in hits),
+                    "median_episodes_to_target": _median_or_none(hits),
+                    "median_wall_s": float(statistics.median(r["wall_s"] for r in runs)),
+                    "median_optimizer_s": float(statistics.median(r["optimizer_s"] for r in runs)),
+                }
+            )
+    return out
+
+
+def markdown(summary: list[dict[str, Any]]) -> str:
+    lines = [
+        "| environment (target) | policy, d | episodes | method | median final return "
+        "[IQR] | reached target | median episodes to target |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for s in summary:
+        cfg = ENVS[s["env"]]
+        policy = rlpf.rl.Policy.for_env(cfg.env, hidden=cfg.hidden, squash=cfg.squash)
+        kind = "linear" if not cfg.hidden else f"MLP {cfg.hidden}"
+        lo, hi = s["iqr_final_return"]
+        hit = s["median_episodes_to_target"]
+        lines.append(
+            f"| {s['env']} ({cfg.target:g}) | {kind}, {policy.dim} | {s['budget']} | "
+            f"{s['method']} | {s['median_final_return']:.1f} [{lo:.1f}, {hi:.1f}] | "
+            f"{s['reached']}/{s['seeds']} | {'not reached' if hit is None else f'{hit:.0f}'} |"
+        )
+    return "\n".join(lines)
+
+
+def _commit() -> str | None:
+    try:
+        import subprocess
+
+        here = os.path.dirname(os.path.abspath(__file__))
+        out = subprocess.run(
+            ["git", "-C", here, "rev-parse", "--short", "HEAD"], capture_output=True, text=True
+        )
+        return out.stdout.strip() or None
+    except OSError:
+        return None
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1))
+    parser.add_argument("--envs", default=",".join(ENVS))
+    parser.add_argument("--methods", default=",".join(METHODS))
+    parser.add_argument("--quick", action="store_true", help="a tenth of each budget, 2 seeds")
+    parser.add_argument("--json", default="gym_bench.json")
+    parser.add_argument("--markdown", default="gym_bench.md")
+    args = parser.parse_args(argv)
+
+    configs = [ENVS[e] for e in args.envs.split(",")]
+    seeds = 2 if args.quick else args.seeds
+    if args.quick:
+        configs = [
+            EnvConfig(**{**asdict(c), "budget": max(c.repeats * 10, c.budget // 10)})
+            for c in configs
+        ]
+    jobs = [(c, m, s) for c in configs for m in args.methods.split(",") for s in range(seeds)]
+    # the slowest first, so the pool does not end on one long run
+    jobs.sort(key=lambda j: -j[0].budget)
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(args.jobs) as pool:
+        futures = [pool.submit(run_one, *j) for j in jobs]
+        rows = []
+        for k, fut in enumerate(futures, 1):
+            rows.append(fut.result())
+            r = rows[-1]
+            print(
+                f"[{k}/{len(jobs)}] {r['env']} {r['method']} seed {r['seed']}: final "
+                f"{r['final_return']:.1f}, to target {r['episodes_to_target']}, "
+                f"{r['wall_s']:.1f}s",
+                file=sys.stderr,
+            )
+    summary = summarise(rows)
+    table = markdown(summary)
+    print(table)
+    meta = {
+        "rlpf": rlpf.__version__,
+        "rlpf_commit": _commit(),
+        "cmaes": cmaes.__version__,
+        "python": platform.python_version(),
+        "machine": platform.machine(),
+        "jobs": args.jobs,
+        "wall_s": time.perf_counter() - t0,
+        "configs": [asdict(c) for c in configs],
+    }
+    with open(args.json, "w") as f:
+        json.dump({"meta": meta, "summary": summary, "runs": rows}, f, indent=1)
+    with open(args.markdown, "w") as f:
+        f.write(table + "\n")
+    print(f"{meta['wall_s']:.0f} s; wrote {args.json} and {args.markdown}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
