@@ -5,7 +5,10 @@
 //! - `cdf_invert`: one inversion of a uniform z, `binary` (`Cdf::invert`) beside
 //!   the naive `linear_scan` over the prefix sums (the baseline);
 //! - `ask_tell`: one `ask_into` + `tell` on an optimiser holding n particles,
-//!   d = 2 and d = 10 (IDs `d2/n`, `d10/n`).
+//!   d = 2 and d = 10, with the defaults (IDs `d2/n`, `d10/n`) and with the
+//!   paper's global noise schedule and no sharing (`d2-paper/n`, `d10-paper/n`);
+//! - `modes`: one `modes()` over 2·10^4 and 2·10^5 particles of a run on
+//!   Himmelblau's function (d = 2).
 //!
 //! Every reported time is per element (one push, one inversion, one trial).
 
@@ -15,7 +18,7 @@ use std::time::{Duration, Instant};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
-use rlpf::{Cdf, Config, Rlpf};
+use rlpf::{Cdf, Config, NoiseScale, Rlpf};
 
 const SIZES: [usize; 4] = [1_000, 10_000, 100_000, 1_000_000];
 // Pre-drawn uniforms, cycled through so the branch predictor cannot learn one z.
@@ -112,10 +115,14 @@ fn sphere(theta: &[f64]) -> f64 {
 
 /// An optimiser on [-5, 5]^d holding exactly n particles: n − 64 uniform
 /// random θ told in one batch, then 64 ordinary ask/tell trials so that the
-/// initial exploration phase (L = 10·d asks) is over and P_explore = 0.1.
-fn prepared(d: usize, n: usize) -> Rlpf {
+/// initial exploration phase (L = 10·d asks) is over. `paper`: the paper's
+/// global noise schedule without sharing, instead of the defaults.
+fn prepared(d: usize, n: usize, paper: bool) -> Rlpf {
     const WARM: usize = 64;
-    let cfg = Config::new(&vec![(-5.0, 5.0); d]).unwrap().seed(4);
+    let mut cfg = Config::new(&vec![(-5.0, 5.0); d]).unwrap().seed(4);
+    if paper {
+        cfg = cfg.noise_scale(NoiseScale::Global).sharing(false);
+    }
     let mut opt = Rlpf::new(cfg).unwrap();
     let mut r = rng(5);
     let m = n - WARM;
@@ -136,7 +143,7 @@ fn prepared(d: usize, n: usize) -> Rlpf {
 fn ask_tell(c: &mut Criterion) {
     let mut group = c.benchmark_group("ask_tell");
     group.throughput(Throughput::Elements(1));
-    for d in [2, 10] {
+    for (d, paper) in [(2, false), (2, true), (10, false), (10, true)] {
         for n in SIZES {
             // Built on first use, so a filtered run prepares only what it measures.
             let mut base = None;
@@ -149,8 +156,9 @@ fn ask_tell(c: &mut Criterion) {
             // reallocates, a cost amortised over n pushes in a real run),
             // are outside the timing.
             let chunk = (n / 20) as u64;
-            group.bench_function(BenchmarkId::new(format!("d{d}"), n), |b| {
-                let base: &Rlpf = base.get_or_insert_with(|| prepared(d, n));
+            let name = format!("d{d}{}", if paper { "-paper" } else { "" });
+            group.bench_function(BenchmarkId::new(name, n), |b| {
+                let base: &Rlpf = base.get_or_insert_with(|| prepared(d, n, paper));
                 b.iter_custom(|iters| {
                     let mut theta = vec![0.0; d];
                     let mut left = iters;
@@ -177,6 +185,30 @@ fn ask_tell(c: &mut Criterion) {
     group.finish();
 }
 
+fn himmelblau(t: &[f64]) -> f64 {
+    200.0 - (t[0] * t[0] + t[1] - 11.0).powi(2) - (t[0] + t[1] * t[1] - 7.0).powi(2)
+}
+
+/// `modes()` over the particles of a real run: clustered on four peaks, with
+/// a sparse cloud of exploration particles.
+fn modes(c: &mut Criterion) {
+    let mut group = c.benchmark_group("modes");
+    group.sample_size(10);
+    for n in [20_000, 200_000] {
+        let mut opt = Rlpf::new(Config::new(&[(-6.0, 6.0), (-6.0, 6.0)]).unwrap().seed(1)).unwrap();
+        let mut thetas = vec![0.0; 2 * 1000];
+        for _ in 0..n / 1000 {
+            opt.ask_batch_into(&mut thetas, 1000).unwrap();
+            let rewards: Vec<f64> = thetas.chunks_exact(2).map(himmelblau).collect();
+            opt.tell_batch(&thetas, &rewards).unwrap();
+        }
+        group.bench_function(BenchmarkId::new("d2", n), |b| {
+            b.iter(|| black_box(opt.modes(None, None).unwrap()));
+        });
+    }
+    group.finish();
+}
+
 fn config() -> Criterion {
     Criterion::default()
         .warm_up_time(Duration::from_secs(1))
@@ -187,6 +219,6 @@ fn config() -> Criterion {
 criterion_group! {
     name = benches;
     config = config();
-    targets = cdf_append, cdf_invert, ask_tell
+    targets = cdf_append, cdf_invert, ask_tell, modes
 }
 criterion_main!(benches);
