@@ -50,7 +50,7 @@ import rlpf.rl
 
 HELD_OUT_SEED = 1_000_000
 HELD_OUT_EPISODES = 10
-METHODS = ("rlpf", "cmaes", "random")
+METHODS = ("rlpf", "rlpf-paper", "cmaes", "random")
 
 
 @dataclass(frozen=True)
@@ -65,19 +65,18 @@ class EnvConfig:
     rlpf_options: dict[str, Any] = field(default_factory=dict)
 
 
-# RLPF runs the paper's noise schedule, ε_n = ε0·λ^(n−L−1) with the default
-# ε0 (5% of the width) and λ = 0.999 (noise_scale="global"): on these tasks it
-# did better than the library's default local scale in a pilot of 4 seeds
-# (Acrobot-v1: held-out −95 to −113 against −113 to −158; MountainCar: 79 to
-# 98 against 79 to 89). Pendulum-v1 needs a swing-up, which no linear policy
-# does: an MLP with 8 tanh units, and a short initial phase (L = 50, not 10·d).
-GLOBAL = {"noise_scale": "global"}
+# "rlpf" runs the library's defaults; "rlpf-paper" the paper's algorithm: the
+# global noise schedule ε_n = ε0·λ^(n−L−1) (ε0 = 5% of the width, λ = 0.999)
+# and no sharing. Pendulum-v1 needs a swing-up, which no linear policy does:
+# an MLP with 8 tanh units, and a short initial phase (L = 50, not 10·d).
+DEFAULTS: dict[str, Any] = {}
+PAPER = {"noise_scale": "global", "sharing": False}
 ENVS: dict[str, EnvConfig] = {
     c.env: c
     for c in [
-        EnvConfig("CartPole-v1", 500.0, budget=600, repeats=3, rlpf_options=GLOBAL),
-        EnvConfig("Acrobot-v1", -100.0, budget=600, repeats=3, rlpf_options=GLOBAL),
-        EnvConfig("MountainCarContinuous-v0", 90.0, budget=600, repeats=3, rlpf_options=GLOBAL),
+        EnvConfig("CartPole-v1", 500.0, budget=600, repeats=3, rlpf_options=DEFAULTS),
+        EnvConfig("Acrobot-v1", -100.0, budget=600, repeats=3, rlpf_options=DEFAULTS),
+        EnvConfig("MountainCarContinuous-v0", 90.0, budget=600, repeats=3, rlpf_options=DEFAULTS),
         EnvConfig(
             "Pendulum-v1",
             -200.0,
@@ -86,7 +85,7 @@ ENVS: dict[str, EnvConfig] = {
             hidden=(8,),
             squash="tanh",
             scale=3.0,
-            rlpf_options={**GLOBAL, "n_explore": 50},
+            rlpf_options={"n_explore": 50},
         ),
     ]
 }
@@ -112,8 +111,9 @@ def run_one(config: EnvConfig, method: str, seed: int) -> dict[str, Any]:
         if r > best:
             best, best_theta = r, theta.copy()
 
-    if method == "rlpf":
-        opt = rlpf.RLPF(bounds, seed=seed, **config.rlpf_options)
+    if method in ("rlpf", "rlpf-paper"):
+        options = {**config.rlpf_options, **(PAPER if method == "rlpf-paper" else {})}
+        opt = rlpf.RLPF(bounds, seed=seed, **options)
         for _ in range(n_trials):
             t = time.perf_counter()
             theta = opt.ask()
