@@ -462,3 +462,13 @@ def test_sir_without_capacity_runs(drive: Drive) -> None:
     drive(opt, 100)
     assert 1 <= len(opt) <= 100
     assert opt.trials == 100
+
+
+def test_told_and_maximize() -> None:
+    opt = rlpf.RLPF([(0.0, 1.0)], seed=0, maximize=False)
+    assert opt.told == 0 and opt.maximize is False
+    theta = opt.ask()
+    opt.tell(theta, 1.0)
+    opt.tell(np.array([[0.5], [0.25]]), np.array([2.0, 3.0]))
+    assert (opt.told, opt.trials) == (3, 1)
+    assert rlpf.RLPF([(0.0, 1.0)]).maximize is True

@@ -557,6 +557,18 @@ impl PyRlpf {
         self.lock().trials()
     }
 
+    /// Tells accepted so far (a particle each, before any resampling).
+    #[getter]
+    fn told(&self) -> u64 {
+        self.lock().told()
+    }
+
+    /// Whether rewards are maximised (False: costs are minimised).
+    #[getter]
+    fn maximize(&self) -> bool {
+        self.lock().config().maximizes()
+    }
+
     /// The seed this optimiser was created with.
     #[getter]
     fn seed(&self) -> u64 {
