@@ -1,10 +1,11 @@
 //! Property tests of the core crate: the CDF against a linear scan, the
-//! shift identity, unbiased resampling, determinism and exact restore.
+//! shift identity, unbiased resampling, determinism, exact restore and the
+//! invariants of `modes()`.
 
 use proptest::prelude::*;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
-use rlpf::{Cdf, Config, Resampling, Rlpf, Transform, Variant};
+use rlpf::{Cdf, Config, MinReward, Resampling, Rlpf, Transform, Variant};
 
 /// The paper's lines 10–17, literally: normalise, accumulate, scan.
 fn linear_scan(w: &[f64], z: f64) -> usize {
@@ -98,6 +99,42 @@ proptest! {
         let a = run(&mut Rlpf::new(config(seed, sir)).unwrap(), 300);
         let b = run(&mut Rlpf::new(config(seed, sir)).unwrap(), 300);
         prop_assert_eq!(a, b);
+    }
+
+    #[test]
+    fn modes_are_sorted_separated_inside_and_cover_the_set(
+        seed in 0u64..1000,
+        trials in 1usize..1500,
+        sir in any::<bool>(),
+        radius in prop::option::of(0.0f64..30.0),
+        fraction in prop::option::of(0.5f64..1.0),
+    ) {
+        let mut opt = Rlpf::new(config(seed, sir)).unwrap();
+        run(&mut opt, trials);
+        let modes = opt.modes(fraction.map(MinReward::Fraction), radius).unwrap();
+        prop_assert!(!modes.is_empty(), "the best particle is always a mode");
+        let rewards: Vec<f64> = (0..opt.len()).map(|i| opt.reward(i)).collect();
+        let best = rewards.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        prop_assert_eq!(modes[0].reward, best);
+        for (k, m) in modes.iter().enumerate() {
+            prop_assert_eq!(opt.theta(m.index), &m.theta[..]);
+            prop_assert_eq!(rewards[m.index], m.reward);
+            prop_assert!(opt.config().bounds().contains(&m.theta));
+            prop_assert!(m.count >= 1 && m.spread.is_finite() && m.spread >= 0.0);
+            if let Some(f) = fraction {
+                prop_assert!(m.reward >= best - (1.0 - f) * best.abs());
+            }
+            for other in &modes[k + 1..] {
+                prop_assert!(other.reward <= m.reward);
+                if let Some(r) = radius {
+                    let d2: f64 = m.theta.iter().zip(&other.theta).map(|(a, b)| (a - b) * (a - b)).sum();
+                    prop_assert!(d2 >= r * r);
+                }
+            }
+        }
+        if fraction.is_none() {
+            prop_assert_eq!(modes.iter().map(|m| m.count).sum::<usize>(), opt.len());
+        }
     }
 
     #[test]
