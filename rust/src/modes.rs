@@ -226,6 +226,38 @@ impl Rlpf {
     /// worse modes; `radius` (parameter units) merges a mode into a better
     /// one closer than it. O(n log n) for the usual sets.
     pub fn modes(&self, min_reward: Option<MinReward>, radius: Option<f64>) -> Result<Vec<Mode>> {
+        let (kept, basin) = self.basins(min_reward, radius)?;
+        let n = self.len();
+        let mut count = vec![0usize; n];
+        let mut sum_sq = vec![0.0; n];
+        for (i, &m) in basin.iter().enumerate() {
+            if m != NONE {
+                count[m as usize] += 1;
+                sum_sq[m as usize] += dist2(self.theta(i), self.theta(m as usize));
+            }
+        }
+        Ok(kept
+            .iter()
+            .map(|&m| {
+                let m = m as usize;
+                Mode {
+                    theta: self.theta(m).to_vec(),
+                    reward: self.reward(m),
+                    count: count[m],
+                    spread: libm::sqrt(sum_sq[m] / count[m] as f64),
+                    index: m,
+                }
+            })
+            .collect())
+    }
+
+    /// The modes, best first, and the mode of each particle (`NONE`: its
+    /// basin was dropped by `min_reward`).
+    fn basins(
+        &self,
+        min_reward: Option<MinReward>,
+        radius: Option<f64>,
+    ) -> Result<(Vec<u32>, Vec<u32>)> {
         let threshold = self.mode_threshold(min_reward)?;
         if let Some(r) = radius {
             if !(r.is_finite() && r >= 0.0) {
@@ -238,7 +270,7 @@ impl Rlpf {
         }
         let (n, d) = (self.len(), self.dim());
         if n == 0 {
-            return Ok(Vec::new());
+            return Ok((Vec::new(), Vec::new()));
         }
         // Rewards in the maximised sense; ties go to the earlier particle.
         let rewards = self.particles().rewards();
@@ -317,28 +349,8 @@ impl Rlpf {
                 }
             };
         }
-        let mut count = vec![0usize; n];
-        let mut sum_sq = vec![0.0; n];
-        for i in 0..n {
-            let m = target[root[i] as usize];
-            if m != NONE {
-                count[m as usize] += 1;
-                sum_sq[m as usize] += dist2(self.theta(i), self.theta(m as usize));
-            }
-        }
-        Ok(kept
-            .iter()
-            .map(|&m| {
-                let m = m as usize;
-                Mode {
-                    theta: self.theta(m).to_vec(),
-                    reward: self.reward(m),
-                    count: count[m],
-                    spread: libm::sqrt(sum_sq[m] / count[m] as f64),
-                    index: m,
-                }
-            })
-            .collect())
+        let basin = root.iter().map(|&r| target[r as usize]).collect();
+        Ok((kept, basin))
     }
 
     /// The lowest reward of a mode, in the maximised sense.
@@ -421,6 +433,30 @@ mod tests {
                     "{i} {limit}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn each_mode_is_the_best_particle_of_its_basin() {
+        for (seed, radius) in [(1, None), (2, Some(0.3)), (3, Some(2.0))] {
+            let mut opt =
+                Rlpf::new(Config::new(&[(-6.0, 6.0), (-6.0, 6.0)]).unwrap().seed(seed)).unwrap();
+            let mut t = [0.0; 2];
+            for _ in 0..3000 {
+                opt.ask_into(&mut t).unwrap();
+                let r = 200.0
+                    - (t[0] * t[0] + t[1] - 11.0).powi(2)
+                    - (t[0] + t[1] * t[1] - 7.0).powi(2);
+                opt.tell(&t, r).unwrap();
+            }
+            let (kept, basin) = opt.basins(None, radius).unwrap();
+            assert!(kept.len() >= 4);
+            for (i, &m) in basin.iter().enumerate() {
+                assert!(kept.contains(&m), "every particle is in a kept basin");
+                assert!(opt.reward(i) <= opt.reward(m as usize));
+            }
+            // A mode is its own basin's.
+            assert!(kept.iter().all(|&m| basin[m as usize] == m));
         }
     }
 
