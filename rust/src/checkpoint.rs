@@ -41,7 +41,6 @@ use alloc::vec::Vec;
 use crate::bounds::Bounds;
 use crate::error::{Error, Result};
 use crate::rlpf::Rlpf;
-use crate::transform::Transform;
 
 /// The first bytes of every checkpoint.
 pub const MAGIC: [u8; 4] = *b"RLPF";
@@ -168,17 +167,16 @@ fn check_restored(state: &Rlpf) -> Result<()> {
     {
         return bad("a local noise scale is not finite and > 0");
     }
-    // Every weight g(R_i) valid, and the prefix sums those of the weights:
-    // H(k) − H(k−1) = w_k up to the rounding of a running sum. A caller's
-    // weight (external transform) is read back from the prefix sums, where
-    // one far below the running sum rounds to 0.
+    // Every weight g(R_i) finite and not negative, and the prefix sums those
+    // of the weights: H(k) − H(k−1) = w_k up to the rounding of a running
+    // sum. (A weight may read 0: a subnormal g(R) shared in a crowded niche,
+    // or a caller's weight far below the running sum, read back from it.)
     let cdf = state.cdf();
     let tolerance = 1e-6 * cdf.total();
-    let external = state.config().transform_kind() == Transform::External;
     for i in 0..n {
         let w = state.weight(i);
-        if !(w.is_finite() && (w > 0.0 || external && w == 0.0)) {
-            return bad("a weight is not finite and > 0");
+        if !(w.is_finite() && w >= 0.0) {
+            return bad("a weight is not finite and >= 0");
         }
         let gap = (cdf.weight(i) - w).abs();
         if gap.is_nan() || gap > tolerance {
