@@ -140,6 +140,18 @@ impl Noise {
         self.cached_factor
     }
 
+    /// Whether the cached λ^k agrees with λ and k; used after decoding.
+    pub(crate) fn is_consistent(&self) -> bool {
+        let (f, exact) = (
+            self.cached_factor,
+            libm::pow(self.decay, self.cached_k as f64),
+        );
+        f.is_finite()
+            && f > 0.0
+            && f <= 1.0
+            && (exact < 1e-290 && f < 1e-280 || libm::fabs(f / exact - 1.0) < 1e-6)
+    }
+
     fn draw<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
         match self.kind {
             NoiseKind::Gaussian => rng.sample(StandardNormal),
@@ -172,11 +184,13 @@ impl Noise {
                     }
                     x = p + eps * self.draw(rng);
                 }
-            } else if boundary == Boundary::Reflect && !(x >= lo && x <= hi) {
+            } else if boundary == Boundary::Reflect && x.is_finite() && !(x >= lo && x <= hi) {
+                // An overflow to ±inf is not reflected (fmod would give NaN): it clips.
                 x = reflect(x, lo, hi);
             }
             // Clip last in every mode: it also absorbs rounding at the bounds.
-            *o = x.clamp(lo, hi);
+            // x is never NaN (p and ε_n are finite), but stay inside if it were.
+            *o = if x.is_nan() { p } else { x.clamp(lo, hi) };
         }
     }
 }
@@ -221,6 +235,20 @@ mod tests {
         for t in (1..20_000).chain([50_000, 50_003, 10, 11]) {
             let (fast, exact) = (n.advance(t, 5), n.factor(t, 5));
             assert!((fast / exact - 1.0).abs() < 1e-11, "{t}: {fast} vs {exact}");
+        }
+    }
+
+    #[test]
+    fn an_overflowing_perturbation_stays_inside() {
+        let b = Bounds::new(&[(-1.0, 1.0), (0.0, 1.7e308)]).unwrap();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+        let mut noise = Noise::new(NoiseKind::Gaussian, alloc::vec![1e308, 1e308], 1.0).unwrap();
+        for mode in [Boundary::Clip, Boundary::Reflect, Boundary::Resample] {
+            let mut out = [0.0; 2];
+            for _ in 0..200 {
+                noise.perturb(&mut rng, &[0.5, 1.6e308], &mut out, 5, 0, 1.0, &b, mode);
+                assert!(b.contains(&out), "{mode:?}: {out:?}");
+            }
         }
     }
 

@@ -105,10 +105,12 @@ impl ParticleSet {
     pub(crate) fn gather(&mut self, indices: &[usize], spare: &mut ParticleSet) {
         spare.thetas.clear();
         spare.rewards.clear();
-        // Match the current storage's room, so that after the first resampling
-        // neither buffer ever grows again under a fixed capacity.
-        spare.thetas.reserve(self.thetas.capacity());
-        spare.rewards.reserve(self.rewards.capacity());
+        // Match the current storage's room exactly, so that after the first
+        // resampling neither buffer ever grows again under a fixed capacity
+        // (`reserve` may round up, and the two buffers would then outgrow
+        // each other by turns).
+        spare.thetas.reserve_exact(self.thetas.capacity());
+        spare.rewards.reserve_exact(self.rewards.capacity());
         spare.dim = self.dim;
         for &i in indices {
             spare.thetas.extend_from_slice(self.theta(i));

@@ -1008,8 +1008,16 @@ impl Rlpf {
         {
             return bad("noise does not match the dimension");
         }
-        if self.weighting.transform != self.config.transform {
-            return bad("transform does not match the configuration");
+        if self.weighting.transform != self.config.transform || !self.weighting.is_consistent() {
+            return bad(
+                "transform does not match the configuration, or its references are not finite",
+            );
+        }
+        if !self.noise.is_consistent() {
+            return bad("the cached noise decay does not match λ");
+        }
+        if !self.effective.iter().all(|r| r.is_finite()) {
+            return bad("an effective reward is not finite");
         }
         if (self.told > 0 && self.best_theta.len() != d) || self.told < n as u64 && !sir {
             return bad("best particle or counters are inconsistent");

@@ -250,17 +250,39 @@ impl Weighting {
     /// The reward whose weight is `w`: the inverse of g, used to give the
     /// copies of a resampling their mean weight. `None` for `External`.
     pub(crate) fn inverse(&self, w: f64) -> Option<f64> {
-        match self.transform {
-            Transform::Identity => Some(w),
-            Transform::Shift => Some((w - self.offset()) / SHIFT_SCALE + self.reference),
-            Transform::Power { p } => Some(libm::pow(w, 1.0 / p) - 1.0 + self.reference),
-            Transform::Exp { .. } if self.beta > 0.0 => {
-                Some(self.reference + libm::log(w) / self.beta)
-            }
+        let r = match self.transform {
+            Transform::Identity => w,
+            Transform::Shift => (w - self.offset()) / SHIFT_SCALE + self.reference,
+            Transform::Power { p } => libm::pow(w, 1.0 / p) - 1.0 + self.reference,
+            Transform::Exp { .. } if self.beta > 0.0 => self.reference + libm::log(w) / self.beta,
             // β = 0: every weight is 1 and any reward in range has it.
-            Transform::Exp { .. } => Some(self.max),
-            Transform::External => None,
-        }
+            Transform::Exp { .. } => self.max,
+            Transform::External => return None,
+        };
+        // A mean weight lies between the extreme weights, so its reward lies in
+        // [min, max]; the round trip can overflow (a tiny β or p) or round
+        // outside, and NaN would poison every later weight.
+        Some(if r.is_nan() {
+            self.max
+        } else {
+            r.clamp(self.min, self.max)
+        })
+    }
+
+    /// Whether the references are usable; used after decoding.
+    pub(crate) fn is_consistent(&self) -> bool {
+        self.count == 0
+            || [
+                self.min,
+                self.max,
+                self.reference,
+                self.beta,
+                self.spread_ref,
+            ]
+            .iter()
+            .all(|v| v.is_finite())
+                && self.min <= self.max
+                && self.beta >= 0.0
     }
 
     /// Checks that reward `r` (of particle `index`) gets a weight that is finite and > 0.
