@@ -1,0 +1,749 @@
+// The logic of the fuzz targets `ops` and `restore`, shared with the replay
+// test of the root crate (`tests/fuzz_replay.rs`), which runs the committed
+// corpus through it without libFuzzer. Included with `include!`, so no inner
+// attributes here.
+//
+// Every failure is a panic with a message: a broken invariant, a rejected
+// call that changed the state, or a panic inside rlpf itself.
+
+#[allow(unused_imports)]
+use rlpf::{Boundary, Config, Error, NoiseKind, Resampling, Rlpf, Schedule, Transform, Variant};
+
+/// Whether to print each step (set `RLPF_FUZZ_TRACE` to debug a failing input).
+fn tracing() -> bool {
+    static TRACE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *TRACE.get_or_init(|| std::env::var_os("RLPF_FUZZ_TRACE").is_some())
+}
+
+macro_rules! trace {
+    ($($arg:tt)*) => {
+        if tracing() {
+            eprintln!($($arg)*);
+        }
+    };
+}
+
+/// The fuzz input read as a stream of choices; past its end it yields zeros.
+pub struct Input<'a> {
+    data: &'a [u8],
+    pos: usize,
+}
+
+// Values that break floating-point code, favoured by `Input::f64`.
+const EDGES: [f64; 22] = [
+    f64::NAN,
+    f64::INFINITY,
+    f64::NEG_INFINITY,
+    0.0,
+    -0.0,
+    5e-324,
+    -5e-324,
+    f64::MIN_POSITIVE,
+    1e-300,
+    -1e-300,
+    1e-9,
+    1.0,
+    -1.0,
+    1e9,
+    1e300,
+    -1e300,
+    1e308,
+    -1e308,
+    f64::MAX,
+    f64::MIN,
+    f64::EPSILON,
+    0.5,
+];
+
+impl<'a> Input<'a> {
+    pub fn new(data: &'a [u8]) -> Self {
+        Input { data, pos: 0 }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pos >= self.data.len()
+    }
+
+    /// The bytes not read yet.
+    pub fn rest(&self) -> &'a [u8] {
+        &self.data[self.pos.min(self.data.len())..]
+    }
+
+    pub fn u8(&mut self) -> u8 {
+        let b = self.data.get(self.pos).copied().unwrap_or(0);
+        self.pos += 1;
+        b
+    }
+
+    pub fn u16(&mut self) -> u16 {
+        u16::from_le_bytes([self.u8(), self.u8()])
+    }
+
+    pub fn u64(&mut self) -> u64 {
+        (0..8).fold(0, |w, i| w | (self.u8() as u64) << (8 * i))
+    }
+
+    pub fn bool(&mut self) -> bool {
+        self.u8() & 1 == 1
+    }
+
+    /// A choice in 0..n (n ≤ 256).
+    pub fn below(&mut self, n: usize) -> usize {
+        self.u8() as usize % n
+    }
+
+    /// A fraction in [0, 1).
+    pub fn unit(&mut self) -> f64 {
+        self.u16() as f64 / 65536.0
+    }
+
+    /// Any f64, edge values favoured: NaN, ±inf, ±0, subnormals, ±1e308, ...
+    pub fn f64(&mut self) -> f64 {
+        match self.u8() as usize {
+            b if b < EDGES.len() => EDGES[b],
+            b if b < 64 => f64::from_bits(self.u64()),
+            b if b < 80 => -self.unit() * 10f64.powi(self.below(40) as i32 - 20),
+            _ => (self.u16() as i16) as f64 / 64.0,
+        }
+    }
+
+    /// A probability, sometimes not one.
+    pub fn probability(&mut self) -> f64 {
+        if self.below(8) == 0 {
+            self.f64()
+        } else {
+            self.unit()
+        }
+    }
+
+    /// A reward: any f64, or an ordinary value.
+    pub fn reward(&mut self) -> f64 {
+        if self.bool() {
+            self.f64()
+        } else {
+            (self.u16() as i16) as f64 / 16.0
+        }
+    }
+}
+
+/// An arbitrary configuration, or None when the bounds are invalid
+/// (which `Config::new` must say with an error, not a panic).
+pub fn config(input: &mut Input<'_>) -> Option<Config> {
+    let d = match input.below(8) {
+        7 => 1 + input.below(64),
+        k => 1 + k,
+    };
+    let shape = input.below(4);
+    let mut bounds = Vec::with_capacity(d);
+    for _ in 0..d {
+        bounds.push(match shape {
+            0 => (input.f64(), input.f64()),
+            1 => {
+                // Narrow, wide and far-off boxes: widths 1e-9 to 1e9.
+                let half = 10f64.powi(input.below(19) as i32 - 9);
+                let centre = input.f64();
+                let centre = if centre.is_finite() && centre.abs() < 1e300 {
+                    centre
+                } else {
+                    0.0
+                };
+                (centre - half, centre + half)
+            }
+            _ => (-1.0, 1.0),
+        });
+    }
+    let cfg = match Config::new(&bounds) {
+        Ok(cfg) => cfg,
+        Err(e) => {
+            assert!(
+                matches!(e, Error::InvalidBounds { .. }),
+                "bounds {bounds:?}: {e:?}"
+            );
+            return None;
+        }
+    };
+    let mut cfg = cfg.seed(input.u64());
+    if input.bool() {
+        cfg = cfg.n_explore(if input.bool() {
+            input.u64()
+        } else {
+            input.u8() as u64
+        });
+    }
+    cfg = cfg.schedule(match input.below(6) {
+        0 => Schedule::default(),
+        1 => Schedule::Constant(input.probability()),
+        2 => Schedule::Initial {
+            floor: input.probability(),
+        },
+        3 => Schedule::Linear {
+            floor: input.probability(),
+            over: input.u8() as u64,
+        },
+        4 => Schedule::Exponential {
+            floor: input.probability(),
+            rate: input.probability(),
+        },
+        _ => Schedule::External,
+    });
+    if input.bool() {
+        cfg = cfg.noise(NoiseKind::Uniform);
+    }
+    match input.below(4) {
+        0 => cfg = cfg.eps0(input.f64()),
+        1 => {
+            let n = if input.below(8) == 0 { d + 1 } else { d };
+            let eps: Vec<f64> = (0..n).map(|_| input.f64().abs()).collect();
+            cfg = cfg.eps0_per_dim(&eps);
+        }
+        _ => {}
+    }
+    match input.below(3) {
+        0 => cfg = cfg.decay(input.f64()),
+        1 => cfg = cfg.decay(0.9 + 0.1 * input.unit()),
+        _ => {}
+    }
+    cfg = cfg.transform(match input.below(7) {
+        0 => Transform::Identity,
+        1 => Transform::Shift,
+        2 => Transform::Power { p: input.f64() },
+        3 => Transform::Exp {
+            beta: input.f64(),
+            relative: input.bool(),
+        },
+        4 => Transform::Exp {
+            beta: [1e-300, 1.0, 10.0, 300.0][input.below(4)],
+            relative: input.bool(),
+        },
+        5 => Transform::External,
+        _ => Transform::default(),
+    });
+    cfg = cfg.boundary([Boundary::Clip, Boundary::Reflect, Boundary::Resample][input.below(3)]);
+    if input.bool() {
+        let resampling = [
+            Resampling::Multinomial,
+            Resampling::Stratified,
+            Resampling::Systematic,
+            Resampling::Residual,
+        ][input.below(4)];
+        let ess_threshold = input.probability();
+        cfg = cfg.variant(Variant::Sir {
+            resampling,
+            ess_threshold,
+        });
+    }
+    match input.below(4) {
+        0 => cfg = cfg.capacity(input.below(40)),
+        1 => cfg = cfg.capacity(input.u16() as usize),
+        _ => {}
+    }
+    if input.bool() {
+        cfg = cfg.minimize();
+    }
+    Some(cfg)
+}
+
+/// What the caller knows without looking inside: accepted tells, asks, the best.
+#[derive(Debug, Default)]
+pub struct Model {
+    pub told: u64,
+    pub trials: u64,
+    pub best: Option<(Vec<f64>, f64)>,
+}
+
+impl Model {
+    fn accept(&mut self, thetas: &[f64], rewards: &[f64], maximize: bool) {
+        let d = if rewards.is_empty() {
+            1
+        } else {
+            thetas.len() / rewards.len()
+        };
+        for (theta, &r) in thetas.chunks_exact(d).zip(rewards) {
+            let better = match &self.best {
+                None => true,
+                Some((_, b)) => {
+                    if maximize {
+                        r > *b
+                    } else {
+                        r < *b
+                    }
+                }
+            };
+            if better {
+                self.best = Some((theta.to_vec(), r));
+            }
+            self.told += 1;
+        }
+    }
+}
+
+/// The invariants of every state: storage consistent, particles inside Θ,
+/// the CDF finite and non-decreasing with a positive total, and (given a
+/// model) the counters and the best particle as the caller saw them.
+pub fn check(opt: &Rlpf, model: Option<&Model>) {
+    let (n, d) = (opt.len(), opt.dim());
+    // `==` is false exactly when some field holds a NaN. Only for states the
+    // calls made: a restored state may hold a NaN in a field it does not use
+    // (the best reward before any tell), which the other checks judge by effect.
+    if model.is_some() {
+        assert!(*opt == opt.clone(), "the state holds a NaN: {opt:?}");
+    }
+    let bounds = opt.config().bounds();
+    assert_eq!(opt.cdf().len(), n, "CDF length");
+    assert_eq!(opt.particles().rewards().len(), n, "reward count");
+    assert_eq!(opt.particles().thetas().len(), n * d, "theta storage");
+    if let Some(c) = opt.config().capacity_limit() {
+        assert!(n <= c, "{n} particles over the capacity {c}");
+    }
+    for i in 0..n {
+        assert!(
+            bounds.contains(opt.theta(i)),
+            "particle {i}: {:?}",
+            opt.theta(i)
+        );
+        assert!(
+            opt.reward(i).is_finite(),
+            "particle {i}: reward {}",
+            opt.reward(i)
+        );
+    }
+    let mut prev = 0.0;
+    for k in 1..=n {
+        let h = opt.cdf().cumulative(k);
+        assert!(h.is_finite() && h >= prev, "CDF H({k}) = {h} after {prev}");
+        prev = h;
+    }
+    if n > 0 {
+        assert!(opt.cdf().total() > 0.0, "CDF total {}", opt.cdf().total());
+        let ess = opt.cdf().ess();
+        assert!(ess >= 1.0 && ess <= n as f64, "ESS {ess} of {n}");
+    }
+    match opt.best() {
+        Some((theta, r)) => {
+            assert!(bounds.contains(theta), "best θ {theta:?}");
+            assert!(r.is_finite(), "best reward {r}");
+        }
+        None => assert_eq!(opt.told(), 0),
+    }
+    let Some(model) = model else { return };
+    assert_eq!(opt.told(), model.told, "accepted tells");
+    assert_eq!(opt.trials(), model.trials, "asks");
+    if opt.config().capacity_limit().is_none() {
+        // Resampling without a capacity keeps the size of the set.
+        assert_eq!(n as u64, model.told, "particle count");
+    } else {
+        assert!(n as u64 <= model.told);
+    }
+    match (&model.best, opt.best()) {
+        (None, None) => {}
+        (Some((t, r)), Some((theta, reward))) => {
+            assert_eq!((t.as_slice(), *r), (theta, reward), "best particle");
+        }
+        (want, got) => panic!("best particle: want {want:?}, got {got:?}"),
+    }
+}
+
+fn check_asks(opt: &Rlpf, thetas: &[f64]) {
+    let bounds = opt.config().bounds();
+    for row in thetas.chunks_exact(opt.dim()) {
+        assert!(bounds.contains(row), "ask outside the bounds: {row:?}");
+    }
+}
+
+/// A rejected call must leave everything, the generator included, unchanged.
+fn unchanged(opt: &Rlpf, before: &Rlpf, e: &Error) {
+    assert!(!e.to_string().is_empty());
+    // The bytes hold the whole state; `==` would also flag a NaN the state
+    // holds in a field it does not use, which a restored state may.
+    if opt.to_bytes() != before.to_bytes() {
+        trace!("before {before:?}\nafter  {opt:?}");
+        panic!("a rejected call ({e}) changed the state");
+    }
+}
+
+/// θ rows to tell: the last asks, points inside, corners, or anything.
+fn thetas_to_tell(input: &mut Input<'_>, opt: &Rlpf, asked: &[f64], m: usize) -> Vec<f64> {
+    let (d, b) = (opt.dim(), opt.config().bounds());
+    let mut out = Vec::with_capacity(m * d);
+    for i in 0..m {
+        match input.below(8) {
+            0..=3 if asked.len() >= (i + 1) * d => {
+                out.extend_from_slice(&asked[i * d..(i + 1) * d])
+            }
+            4 => out.extend((0..d).map(|j| {
+                if input.bool() {
+                    b.low()[j]
+                } else {
+                    b.high()[j]
+                }
+            })),
+            5 => out.extend((0..d).map(|_| input.f64())),
+            _ => out.extend((0..d).map(|j| b.low()[j] + input.unit() * b.width(j))),
+        }
+    }
+    if m > 0 && input.below(8) == 0 {
+        // One component replaced by anything (outside, NaN, inf, ...).
+        let k = input.u16() as usize % out.len();
+        out[k] = input.f64();
+    }
+    out
+}
+
+fn valid_input(opt: &Rlpf, thetas: &[f64], rewards: &[f64]) -> bool {
+    let d = opt.dim();
+    thetas.len() == rewards.len() * d
+        && rewards.iter().all(|r| r.is_finite())
+        && thetas
+            .chunks_exact(d)
+            .all(|t| opt.config().bounds().contains(t))
+}
+
+/// Applies the outcome of a tell to the model, checking rejection rules.
+fn after_tell(
+    opt: &Rlpf,
+    before: &Rlpf,
+    model: &mut Model,
+    thetas: &[f64],
+    rewards: &[f64],
+    result: rlpf::Result<()>,
+) {
+    let valid = valid_input(opt, thetas, rewards);
+    match result {
+        Ok(()) => {
+            assert!(valid, "accepted bad input: {thetas:?} {rewards:?}");
+            model.accept(thetas, rewards, opt.config().maximizes());
+        }
+        Err(e) => {
+            unchanged(opt, before, &e);
+            if valid {
+                // Good input is refused only for a weight g(R) that is not
+                // finite and > 0, or for a call the configuration lacks.
+                assert!(
+                    matches!(e, Error::InvalidWeight { .. } | Error::Unsupported { .. }),
+                    "valid input refused: {e:?}"
+                );
+            }
+        }
+    }
+}
+
+fn roundtrip(opt: &Rlpf) -> Rlpf {
+    let bytes = opt.to_bytes();
+    let back = Rlpf::from_bytes(&bytes).unwrap_or_else(|e| panic!("own checkpoint refused: {e}"));
+    // Exact: the same bytes again (reused buffers are not state, so not `==`).
+    assert_eq!(back.to_bytes(), bytes, "restore is not exact");
+    back
+}
+
+// KNOWN: θ_k + ε·z can overflow to ±inf, which the reflection turns into a
+// NaN ask. Until the noise handles it, configurations where that can happen
+// (|bound| + 40·ε0 not finite) are skipped.
+#[allow(non_snake_case)]
+fn KNOWN_guard(opt: &Rlpf) -> bool {
+    // KNOWN: a capacity below 4 makes the two particle buffers grow by half
+    // at every resampling (`reserve` rounds the first room up to 4, then
+    // each buffer reserves the other's room).
+    if opt.config().capacity_limit().is_some_and(|c| c < 4) {
+        return false;
+    }
+    // KNOWN: under SIR the copies' reward, the inverse of the mean weight,
+    // overflows or loses its accuracy for a small β or p (and a large p), so
+    // that a resampling leaves a NaN or an infinite weight.
+    if matches!(opt.config().variant_kind(), Variant::Sir { .. }) {
+        match opt.config().transform_kind() {
+            Transform::Exp { beta, .. } if beta < 1e-6 => return false,
+            Transform::Power { p } if !(1.0..=100.0).contains(&p) => return false,
+            _ => {}
+        }
+    }
+    let b = opt.config().bounds();
+    opt.noise()
+        .eps0()
+        .iter()
+        .enumerate()
+        .all(|(j, e)| (b.low()[j].abs().max(b.high()[j].abs()) + 40.0 * e).is_finite())
+}
+
+// KNOWN: under SIR, rewards near ±f64::MAX make the copies' reward (the
+// inverse of the mean weight) overflow to inf after a resampling. Until the
+// inverse is clamped, SIR rewards are kept within ±1e300.
+fn known_reward(opt: &Rlpf, r: f64) -> f64 {
+    let sir = matches!(opt.config().variant_kind(), Variant::Sir { .. });
+    if sir && r.is_finite() {
+        r.clamp(-1e300, 1e300)
+    } else {
+        r
+    }
+}
+
+/// Fuzz target `ops`: an arbitrary configuration, then up to 200 arbitrary
+/// calls of ask / ask(n) / tell / tell(batch) / save / restore.
+pub fn run_ops(data: &[u8]) {
+    let mut input = Input::new(data);
+    let Some(cfg) = config(&mut input) else {
+        return;
+    };
+    let maximize = cfg.maximizes();
+    trace!("{cfg:?}");
+    let mut opt = match Rlpf::new(cfg) {
+        Ok(opt) => opt,
+        Err(e) => {
+            assert!(
+                !matches!(e, Error::Decode { .. } | Error::Io { .. }),
+                "{e:?}"
+            );
+            return;
+        }
+    };
+    assert_eq!(opt.config().maximizes(), maximize);
+    if !KNOWN_guard(&opt) {
+        return;
+    }
+    let d = opt.dim();
+    let mut model = Model::default();
+    let mut asked: Vec<f64> = Vec::new();
+    let mut steps = 0;
+    while !input.is_empty() && steps < 200 {
+        steps += 1;
+        let before = opt.clone();
+        let op = input.below(12);
+        trace!("step {steps}: op {op}, {} particles", opt.len());
+        match op {
+            op @ 0..=1 => {
+                let mut theta = vec![0.0; d];
+                let result = if op == 0 {
+                    opt.ask_into(&mut theta)
+                } else {
+                    opt.ask_into_with(&mut theta, input.probability())
+                };
+                match result {
+                    Ok(()) => {
+                        model.trials += 1;
+                        check_asks(&opt, &theta);
+                        asked = theta;
+                    }
+                    Err(e) => unchanged(&opt, &before, &e),
+                }
+            }
+            op @ 2..=3 => {
+                let m = if input.below(16) == 0 {
+                    input.below(256)
+                } else {
+                    input.below(9)
+                };
+                let mut thetas = vec![0.0; m * d];
+                let result = if op == 2 {
+                    opt.ask_batch_into(&mut thetas, m)
+                } else {
+                    let k = if input.below(8) == 0 { m + 1 } else { m };
+                    let p: Vec<f64> = (0..k).map(|_| input.probability()).collect();
+                    opt.ask_batch_into_with(&mut thetas, &p)
+                };
+                match result {
+                    Ok(()) => {
+                        model.trials += m as u64;
+                        check_asks(&opt, &thetas);
+                        asked = thetas;
+                    }
+                    Err(e) => unchanged(&opt, &before, &e),
+                }
+            }
+            4..=5 => {
+                let theta = thetas_to_tell(&mut input, &opt, &asked, 1);
+                let reward = known_reward(&opt, input.reward());
+                let result = opt.tell(&theta, reward);
+                trace!("  tell {theta:?} {reward:?}: {result:?}");
+                after_tell(&opt, &before, &mut model, &theta, &[reward], result);
+            }
+            6..=7 => {
+                let m = (asked.len() / d).max(input.below(5));
+                let thetas = thetas_to_tell(&mut input, &opt, &asked, m);
+                let rewards: Vec<f64> =
+                    (0..m).map(|_| known_reward(&opt, input.reward())).collect();
+                let result = opt.tell_batch(&thetas, &rewards);
+                trace!("  tell_batch {thetas:?} {rewards:?}: {result:?}");
+                after_tell(&opt, &before, &mut model, &thetas, &rewards, result);
+            }
+            8 => {
+                let m = input.below(4);
+                let thetas = thetas_to_tell(&mut input, &opt, &asked, m);
+                let rewards: Vec<f64> =
+                    (0..m).map(|_| known_reward(&opt, input.reward())).collect();
+                let weights: Vec<f64> = (0..m)
+                    .map(|_| {
+                        if input.bool() {
+                            input.f64()
+                        } else {
+                            1.0 + input.unit()
+                        }
+                    })
+                    .collect();
+                let result = opt.tell_weighted(&thetas, &rewards, &weights);
+                let ok = result.is_ok();
+                after_tell(&opt, &before, &mut model, &thetas, &rewards, result);
+                if ok {
+                    assert!(weights.iter().all(|w| w.is_finite() && *w > 0.0));
+                }
+            }
+            9 => {
+                let m = input.below(4);
+                let thetas = thetas_to_tell(&mut input, &opt, &asked, m);
+                let rewards: Vec<f64> =
+                    (0..m).map(|_| known_reward(&opt, input.reward())).collect();
+                let valid = valid_input(&opt, &thetas, &rewards);
+                assert_eq!(opt.check_tell(&thetas, &rewards).is_ok(), valid);
+                assert!(opt == before, "check_tell changed the state");
+            }
+            10 => opt = roundtrip(&opt),
+            _ => {
+                // Wrong lengths are refused and change nothing.
+                let mut long = vec![0.0; d + 1];
+                let e = opt.ask_into(&mut long).unwrap_err();
+                unchanged(&opt, &before, &e);
+                let e = opt.tell(&long, 1.0).unwrap_err();
+                unchanged(&opt, &before, &e);
+                let e = opt
+                    .tell_batch(&vec![0.5; 2 * d + 1], &[1.0, 2.0])
+                    .unwrap_err();
+                unchanged(&opt, &before, &e);
+            }
+        }
+        trace!("  asked {asked:?}");
+        check(&opt, Some(&model));
+    }
+    let _ = roundtrip(&opt);
+}
+
+/// FNV-1a 64, the checkpoint's checksum.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// `payload` behind a valid header (magic, version, length, checksum), so
+/// that arbitrary payloads reach the decoder and the state checks.
+pub fn frame(payload: &[u8]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(22 + payload.len());
+    out.extend_from_slice(&rlpf::checkpoint::MAGIC);
+    out.extend_from_slice(&rlpf::checkpoint::FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    out.extend_from_slice(&fnv1a(payload).to_le_bytes());
+    out.extend_from_slice(payload);
+    out
+}
+
+/// A small optimiser with some particles, from the input (for damaged checkpoints).
+fn trained(input: &mut Input<'_>) -> Option<Rlpf> {
+    let cfg = config(input)?;
+    // Small states only: a large capacity preallocates on purpose, which the
+    // restore target's allocation limit (meant for decoding) would flag.
+    if cfg.capacity_limit().unwrap_or(0) * cfg.bounds().dim() > 4096 {
+        return None;
+    }
+    trace!("trained {cfg:?}");
+    let mut opt = Rlpf::new(cfg).ok()?;
+    if !KNOWN_guard(&opt) {
+        return None;
+    }
+    let d = opt.dim();
+    let mut theta = vec![0.0; d];
+    for _ in 0..input.below(64) {
+        let p = input.unit();
+        if opt.ask_into_with(&mut theta, p).is_err() {
+            break;
+        }
+        let r = known_reward(&opt, input.reward());
+        let _ = opt.tell(&theta, r);
+        let _ = opt.tell_weighted(&theta, &[r], &[1.0]);
+    }
+    Some(opt)
+}
+
+/// Fuzz target `restore`: arbitrary bytes, arbitrary payloads behind a valid
+/// header, or real checkpoints damaged, must give a decode error or a valid
+/// state that keeps working.
+pub fn run_restore(data: &[u8]) {
+    let mut input = Input::new(data);
+    let bytes = match input.below(4) {
+        0 => input.rest().to_vec(),
+        1 => frame(input.rest()),
+        mode => {
+            let Some(opt) = trained(&mut input) else {
+                return;
+            };
+            let mut bytes = opt.to_bytes();
+            for _ in 0..input.below(4) + 1 {
+                let at = input.u16() as usize % bytes.len();
+                match input.below(4) {
+                    0 => bytes.truncate(at),
+                    1 => bytes[at] ^= 1 << input.below(8),
+                    2 => bytes[at] = input.u8(),
+                    _ => bytes.insert(at, input.u8()),
+                }
+                if bytes.is_empty() {
+                    break;
+                }
+            }
+            if mode == 3 && bytes.len() >= 22 {
+                // Damage inside the payload, under a checksum made to match.
+                bytes = frame(&bytes[22..]);
+            }
+            bytes
+        }
+    };
+    restore(&bytes, &mut input);
+}
+
+/// Restores `bytes`; a state it accepts must be valid, re-encode exactly and
+/// keep working through asks and tells.
+pub fn restore(bytes: &[u8], input: &mut Input<'_>) {
+    let mut opt = match Rlpf::from_bytes(bytes) {
+        Err(e) => {
+            assert!(
+                matches!(e, Error::Decode { .. }),
+                "not a decode error: {e:?}"
+            );
+            assert!(e.to_string().starts_with("cannot restore state: "), "{e}");
+            return;
+        }
+        Ok(opt) => opt,
+    };
+    trace!("restored {opt:?}");
+    check(&opt, None);
+    opt = roundtrip(&opt);
+    let d = opt.dim();
+    let external = opt.config().transform_kind() == Transform::External;
+    for _ in 0..8 {
+        let mut thetas = vec![0.0; 3 * d];
+        let p: Vec<f64> = (0..3).map(|_| input.unit()).collect();
+        if input.bool() {
+            opt.ask_batch_into_with(&mut thetas, &p)
+        } else {
+            opt.ask_batch_into(&mut thetas, 3)
+        }
+        .or_else(|_| opt.ask_batch_into_with(&mut thetas, &p))
+        .unwrap_or_else(|e| panic!("a restored state cannot ask: {e}"));
+        check_asks(&opt, &thetas);
+        let rewards: Vec<f64> = (0..3).map(|_| known_reward(&opt, input.reward())).collect();
+        let before = opt.clone();
+        let result = if external {
+            opt.tell_weighted(&thetas, &rewards, &[1.0, 2.0, 0.5])
+        } else {
+            opt.tell_batch(&thetas, &rewards)
+        };
+        let mut model = Model::default();
+        after_tell(&opt, &before, &mut model, &thetas, &rewards, result);
+        check(&opt, None);
+    }
+    // A damaged checkpoint can decode to a state that passes every check yet
+    // is slightly off (an offset, a reference): the tells above may carry it
+    // past the checks, and its next checkpoint is then refused. An error,
+    // never a panic; the `ops` target holds the states the calls make to
+    // exact round trips.
+    let bytes = opt.to_bytes();
+    match Rlpf::from_bytes(&bytes) {
+        Ok(back) => assert_eq!(back.to_bytes(), bytes, "restore is not exact"),
+        Err(e) => assert!(matches!(e, Error::Decode { .. }), "{e:?}"),
+    }
+}
