@@ -435,47 +435,6 @@ fn roundtrip(opt: &Rlpf) -> Rlpf {
     back
 }
 
-// KNOWN: θ_k + ε·z can overflow to ±inf, which the reflection turns into a
-// NaN ask. Until the noise handles it, configurations where that can happen
-// (|bound| + 40·ε0 not finite) are skipped.
-#[allow(non_snake_case)]
-fn KNOWN_guard(opt: &Rlpf) -> bool {
-    // KNOWN: a capacity below 4 makes the two particle buffers grow by half
-    // at every resampling (`reserve` rounds the first room up to 4, then
-    // each buffer reserves the other's room).
-    if opt.config().capacity_limit().is_some_and(|c| c < 4) {
-        return false;
-    }
-    // KNOWN: under SIR the copies' reward, the inverse of the mean weight,
-    // overflows or loses its accuracy for a small β or p (and a large p), so
-    // that a resampling leaves a NaN or an infinite weight.
-    if matches!(opt.config().variant_kind(), Variant::Sir { .. }) {
-        match opt.config().transform_kind() {
-            Transform::Exp { beta, .. } if beta < 1e-6 => return false,
-            Transform::Power { p } if !(1.0..=100.0).contains(&p) => return false,
-            _ => {}
-        }
-    }
-    let b = opt.config().bounds();
-    opt.noise()
-        .eps0()
-        .iter()
-        .enumerate()
-        .all(|(j, e)| (b.low()[j].abs().max(b.high()[j].abs()) + 40.0 * e).is_finite())
-}
-
-// KNOWN: under SIR, rewards near ±f64::MAX make the copies' reward (the
-// inverse of the mean weight) overflow to inf after a resampling. Until the
-// inverse is clamped, SIR rewards are kept within ±1e300.
-fn known_reward(opt: &Rlpf, r: f64) -> f64 {
-    let sir = matches!(opt.config().variant_kind(), Variant::Sir { .. });
-    if sir && r.is_finite() {
-        r.clamp(-1e300, 1e300)
-    } else {
-        r
-    }
-}
-
 /// Fuzz target `ops`: an arbitrary configuration, then up to 200 arbitrary
 /// calls of ask / ask(n) / tell / tell(batch) / save / restore.
 pub fn run_ops(data: &[u8]) {
@@ -496,9 +455,6 @@ pub fn run_ops(data: &[u8]) {
         }
     };
     assert_eq!(opt.config().maximizes(), maximize);
-    if !KNOWN_guard(&opt) {
-        return;
-    }
     let d = opt.dim();
     let mut model = Model::default();
     let mut asked: Vec<f64> = Vec::new();
@@ -550,7 +506,7 @@ pub fn run_ops(data: &[u8]) {
             }
             4..=5 => {
                 let theta = thetas_to_tell(&mut input, &opt, &asked, 1);
-                let reward = known_reward(&opt, input.reward());
+                let reward = input.reward();
                 let result = opt.tell(&theta, reward);
                 trace!("  tell {theta:?} {reward:?}: {result:?}");
                 after_tell(&opt, &before, &mut model, &theta, &[reward], result);
@@ -558,8 +514,7 @@ pub fn run_ops(data: &[u8]) {
             6..=7 => {
                 let m = (asked.len() / d).max(input.below(5));
                 let thetas = thetas_to_tell(&mut input, &opt, &asked, m);
-                let rewards: Vec<f64> =
-                    (0..m).map(|_| known_reward(&opt, input.reward())).collect();
+                let rewards: Vec<f64> = (0..m).map(|_| input.reward()).collect();
                 let result = opt.tell_batch(&thetas, &rewards);
                 trace!("  tell_batch {thetas:?} {rewards:?}: {result:?}");
                 after_tell(&opt, &before, &mut model, &thetas, &rewards, result);
@@ -567,8 +522,7 @@ pub fn run_ops(data: &[u8]) {
             8 => {
                 let m = input.below(4);
                 let thetas = thetas_to_tell(&mut input, &opt, &asked, m);
-                let rewards: Vec<f64> =
-                    (0..m).map(|_| known_reward(&opt, input.reward())).collect();
+                let rewards: Vec<f64> = (0..m).map(|_| input.reward()).collect();
                 let weights: Vec<f64> = (0..m)
                     .map(|_| {
                         if input.bool() {
@@ -588,8 +542,7 @@ pub fn run_ops(data: &[u8]) {
             9 => {
                 let m = input.below(4);
                 let thetas = thetas_to_tell(&mut input, &opt, &asked, m);
-                let rewards: Vec<f64> =
-                    (0..m).map(|_| known_reward(&opt, input.reward())).collect();
+                let rewards: Vec<f64> = (0..m).map(|_| input.reward()).collect();
                 let valid = valid_input(&opt, &thetas, &rewards);
                 assert_eq!(opt.check_tell(&thetas, &rewards).is_ok(), valid);
                 assert!(opt == before, "check_tell changed the state");
@@ -643,9 +596,6 @@ fn trained(input: &mut Input<'_>) -> Option<Rlpf> {
     }
     trace!("trained {cfg:?}");
     let mut opt = Rlpf::new(cfg).ok()?;
-    if !KNOWN_guard(&opt) {
-        return None;
-    }
     let d = opt.dim();
     let mut theta = vec![0.0; d];
     for _ in 0..input.below(64) {
@@ -653,7 +603,7 @@ fn trained(input: &mut Input<'_>) -> Option<Rlpf> {
         if opt.ask_into_with(&mut theta, p).is_err() {
             break;
         }
-        let r = known_reward(&opt, input.reward());
+        let r = input.reward();
         let _ = opt.tell(&theta, r);
         let _ = opt.tell_weighted(&theta, &[r], &[1.0]);
     }
@@ -725,7 +675,7 @@ pub fn restore(bytes: &[u8], input: &mut Input<'_>) {
         .or_else(|_| opt.ask_batch_into_with(&mut thetas, &p))
         .unwrap_or_else(|e| panic!("a restored state cannot ask: {e}"));
         check_asks(&opt, &thetas);
-        let rewards: Vec<f64> = (0..3).map(|_| known_reward(&opt, input.reward())).collect();
+        let rewards: Vec<f64> = (0..3).map(|_| input.reward()).collect();
         let before = opt.clone();
         let result = if external {
             opt.tell_weighted(&thetas, &rewards, &[1.0, 2.0, 0.5])
