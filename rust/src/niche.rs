@@ -40,11 +40,12 @@ pub struct Niches {
 
 impl Niches {
     /// The key of θ's cell: FNV-1a over the cell coordinates floor((θ_j − low_j)/width_j).
+    /// θ lies inside the bounds, so the quotients are >= 0 and truncation is floor.
     pub fn key(theta: &[f64], low: &[f64], width: &[f64]) -> u64 {
         let mut h: u64 = 0xcbf2_9ce4_8422_2325;
         for ((&x, &lo), &w) in theta.iter().zip(low).zip(width) {
-            let cell = libm::floor((x - lo) / w) as i64;
-            h ^= cell as u64;
+            let cell = ((x - lo) / w) as u64;
+            h ^= cell;
             h = h.wrapping_mul(0x0000_0100_0000_01b3);
         }
         // Keys never equal EMPTY.
