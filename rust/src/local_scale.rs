@@ -29,8 +29,11 @@
 //! A child is matched to its parent through the θ it was asked with: every
 //! exploiting ask records (a hash of θ, the parent); a tell with a θ that was
 //! never asked, or asked too long ago (more than [`MAX_PENDING`] asks still
-//! open), counts as an exploration particle. Resampling renumbers the
-//! particles, so it forgets the open asks.
+//! open), counts as an exploration particle. An ask that is never told (a
+//! failed trial) holds its entry until [`MAX_PENDING`] newer asks push it
+//! out; the newest and the oldest open ask are matched in O(1), so neither a
+//! one-at-a-time loop nor a batch told in order pays for such entries.
+//! Resampling renumbers the particles, so it forgets the open asks.
 //!
 //! # Example
 //! ```
@@ -173,8 +176,14 @@ impl LocalScales {
     /// appends the child's. `rewards` are the particles' rewards (maximised).
     pub(crate) fn told(&mut self, theta: &[f64], reward: f64, rewards: &[f64]) {
         let k = key(theta);
-        // Tells mostly come in ask order: the oldest open ask matches first.
-        let found = self.pending.iter().position(|p| p.key == k);
+        // A single ask/tell loop tells the newest open ask, a batch in order the
+        // oldest: both are found at once, whatever asks were never told.
+        let last = self.pending.len().wrapping_sub(1);
+        let found = if self.pending.back().is_some_and(|p| p.key == k) {
+            Some(last)
+        } else {
+            self.pending.iter().position(|p| p.key == k)
+        };
         // A quarter of the failing children defer to their parent: picking one
         // continues the parent's lineage, which concentrates effort on refining
         // it. The coin is the top two bits of θ's hash, so a tell draws no
@@ -289,6 +298,19 @@ mod tests {
         ls.told(&[0.1], 0.0, &[1.0, 1.0, 0.0]);
         assert_eq!(ls.scales()[0], FAILURE_FACTOR);
         assert!(ls.is_consistent(4, true));
+    }
+
+    #[test]
+    fn asks_never_told_do_not_hide_later_children() {
+        let mut ls = LocalScales::default();
+        ls.told(&[0.0], 1.0, &[]);
+        for i in 0..100 {
+            ls.asked(&[i as f64 + 0.5], 0); // failed trials: never told
+        }
+        ls.asked(&[7.0], 0);
+        ls.told(&[7.0], 0.0, &[1.0]);
+        assert_eq!(ls.scales(), &[FAILURE_FACTOR, FAILURE_FACTOR]);
+        assert_eq!(ls.pending(), 100);
     }
 
     #[test]
