@@ -325,6 +325,7 @@ pub fn check(opt: &Rlpf, model: Option<&Model>) {
         }
         None => assert_eq!(opt.told(), 0),
     }
+    check_modes(opt);
     let Some(model) = model else { return };
     assert_eq!(opt.told(), model.told, "accepted tells");
     assert_eq!(opt.trials(), model.trials, "asks");
@@ -340,6 +341,47 @@ pub fn check(opt: &Rlpf, model: Option<&Model>) {
             assert_eq!((t.as_slice(), *r), (theta, reward), "best particle");
         }
         (want, got) => panic!("best particle: want {want:?}, got {got:?}"),
+    }
+}
+
+/// The distinct optima: particles of the set, inside the bounds, best first.
+fn check_modes(opt: &Rlpf) {
+    let options = [
+        (None, None),
+        (Some(rlpf::MinReward::Fraction(0.5)), Some(1e-9)),
+        (Some(rlpf::MinReward::Absolute(f64::MIN)), Some(1e300)),
+    ];
+    for (min_reward, radius) in options {
+        let modes = opt
+            .modes(min_reward, radius)
+            .unwrap_or_else(|e| panic!("modes({min_reward:?}, {radius:?}): {e}"));
+        if opt.is_empty() {
+            continue;
+        }
+        assert!(
+            !modes.is_empty() || min_reward.is_some(),
+            "no mode of {} particles",
+            opt.len()
+        );
+        for pair in modes.windows(2) {
+            let (a, b) = (pair[0].reward, pair[1].reward);
+            assert!(
+                if opt.config().maximizes() {
+                    a >= b
+                } else {
+                    a <= b
+                },
+                "modes not best first"
+            );
+        }
+        for m in &modes {
+            assert!(m.index < opt.len() && m.count >= 1, "{m:?}");
+            assert_eq!(m.theta.as_slice(), opt.theta(m.index));
+            assert!(
+                m.reward.is_finite() && m.spread.is_finite() && m.spread >= 0.0,
+                "{m:?}"
+            );
+        }
     }
 }
 
