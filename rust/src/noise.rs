@@ -146,9 +146,8 @@ impl Noise {
             self.cached_factor,
             libm::pow(self.decay, self.cached_k as f64),
         );
-        f.is_finite()
-            && f > 0.0
-            && f <= 1.0
+        // λ^k may underflow to 0 after many trials.
+        (0.0..=1.0).contains(&f)
             && (exact < 1e-290 && f < 1e-280 || libm::fabs(f / exact - 1.0) < 1e-6)
     }
 

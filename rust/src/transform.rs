@@ -271,18 +271,15 @@ impl Weighting {
 
     /// Whether the references are usable; used after decoding.
     pub(crate) fn is_consistent(&self) -> bool {
+        // β and the reference spread may be +inf in a valid state (a relative β
+        // over a subnormal spread; the spread of ±1e308), never NaN or < 0.
         self.count == 0
-            || [
-                self.min,
-                self.max,
-                self.reference,
-                self.beta,
-                self.spread_ref,
-            ]
-            .iter()
-            .all(|v| v.is_finite())
+            || [self.min, self.max, self.reference]
+                .iter()
+                .all(|v| v.is_finite())
                 && self.min <= self.max
                 && self.beta >= 0.0
+                && self.spread_ref >= 0.0
     }
 
     /// Checks that reward `r` (of particle `index`) gets a weight that is finite and > 0.
