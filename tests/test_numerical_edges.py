@@ -82,7 +82,16 @@ def _run(opt: Any, reward: Reward, trials: int, batch: int = 1, underflow: bool 
                 assert opt.to_bytes() == before, "a refused tell changed the state"
                 refused += 1
         _check_weights(opt, underflow)
+    _check_restore(opt)
     return refused
+
+
+def _check_restore(opt: Any) -> None:
+    """Whatever the edges, the state's own checkpoint restores and continues exactly."""
+    blob = opt.to_bytes()
+    copy = rlpf.RLPF.from_bytes(blob)
+    assert copy.to_bytes() == blob
+    np.testing.assert_array_equal(copy.ask(3), opt.ask(3))
 
 
 @pytest.mark.parametrize("variant", list(VARIANTS))
@@ -185,6 +194,13 @@ def test_mixed_widths_in_one_box() -> None:
     bounds = [[0.0, 1e-9], [-1e9, 1e9], [1e300, 1.0000001e300]]
     opt = rlpf.RLPF(bounds, seed=9, n_explore=10)
     _run(opt, lambda i, t: -float(np.sum((t - 0.2) ** 2)), 200, batch=4)
+
+
+@pytest.mark.parametrize("decay", [0.5, 1e-259])
+def test_a_checkpoint_after_the_noise_decayed_to_zero_restores(decay: float) -> None:
+    """λ^(n−L−1) underflows to 0 on a long run (or a small λ): still a valid state."""
+    opt = rlpf.RLPF([[0.0, 1.0]], seed=12, n_explore=2, decay=decay, p_explore=0.05)
+    _run(opt, lambda i, t: -float(t[0]), 1200, batch=100)
 
 
 def test_subnormal_rewards_with_the_identity_transform() -> None:
