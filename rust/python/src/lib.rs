@@ -121,7 +121,9 @@ fn parse_min_reward(obj: &Bound<'_, PyAny>) -> PyResult<MinReward> {
     if obj.is_instance_of::<pyo3::types::PyBool>() {
         return Err(bad());
     }
-    obj.extract::<f64>().map(MinReward::Absolute).map_err(|_| bad())
+    obj.extract::<f64>()
+        .map(MinReward::Absolute)
+        .map_err(|_| bad())
 }
 
 fn repr(obj: &Bound<'_, PyAny>) -> String {
