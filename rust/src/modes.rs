@@ -215,6 +215,25 @@ impl<'a> Tree<'a> {
     }
 }
 
+/// |a − b| without overflow in the squares (halved first, so that a
+/// difference across ±f64::MAX bounds stays finite until the last product).
+fn distance(a: &[f64], b: &[f64]) -> f64 {
+    let big = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| libm::fabs(x / 2.0 - y / 2.0))
+        .fold(0.0, f64::max);
+    if big == 0.0 {
+        return 0.0;
+    }
+    let sum: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| ((x / 2.0 - y / 2.0) / big).powi(2))
+        .sum();
+    2.0 * big * libm::sqrt(sum)
+}
+
 #[inline]
 fn dist2(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
@@ -228,12 +247,25 @@ impl Rlpf {
     pub fn modes(&self, min_reward: Option<MinReward>, radius: Option<f64>) -> Result<Vec<Mode>> {
         let (kept, basin) = self.basins(min_reward, radius)?;
         let n = self.len();
+        // The RMS distance, scaled by each basin's farthest member so that
+        // boxes wider than 1e154 do not overflow the squares.
         let mut count = vec![0usize; n];
+        let mut far = vec![0.0f64; n];
+        let members = || {
+            basin
+                .iter()
+                .enumerate()
+                .filter(|&(_, &m)| m != NONE)
+                .map(|(i, &m)| (m as usize, distance(self.theta(i), self.theta(m as usize))))
+        };
+        for (m, d) in members() {
+            count[m] += 1;
+            far[m] = far[m].max(d);
+        }
         let mut sum_sq = vec![0.0; n];
-        for (i, &m) in basin.iter().enumerate() {
-            if m != NONE {
-                count[m as usize] += 1;
-                sum_sq[m as usize] += dist2(self.theta(i), self.theta(m as usize));
+        for (m, d) in members() {
+            if far[m] > 0.0 {
+                sum_sq[m] += (d / far[m]) * (d / far[m]);
             }
         }
         Ok(kept
@@ -244,7 +276,7 @@ impl Rlpf {
                     theta: self.theta(m).to_vec(),
                     reward: self.reward(m),
                     count: count[m],
-                    spread: libm::sqrt(sum_sq[m] / count[m] as f64),
+                    spread: far[m] * libm::sqrt(sum_sq[m] / count[m] as f64),
                     index: m,
                 }
             })
@@ -458,6 +490,18 @@ mod tests {
             // A mode is its own basin's.
             assert!(kept.iter().all(|&m| basin[m as usize] == m));
         }
+    }
+
+    #[test]
+    fn spread_stays_finite_in_a_huge_box() {
+        let mut opt = Rlpf::new(Config::new(&[(-1e300, 1e300)]).unwrap().seed(1)).unwrap();
+        for (x, r) in [(-9e299, 1.0), (9e299, 0.5), (0.0, 0.0)] {
+            opt.tell(&[x], r).unwrap();
+        }
+        let modes = opt.modes(None, None).unwrap();
+        assert!(modes.iter().all(|m| m.spread.is_finite()), "{modes:?}");
+        assert!(modes[0].spread > 1e299);
+        assert_eq!(distance(&[3.0, 0.0], &[0.0, 4.0]), 5.0);
     }
 
     #[test]
