@@ -229,16 +229,22 @@ impl LocalScales {
         self.pending.clear();
     }
 
-    /// Whether the state fits `n` particles; used after decoding.
-    pub(crate) fn is_consistent(&self, n: usize, local: bool) -> bool {
+    /// Whether the state fits particles with these `rewards`; used after
+    /// decoding. Every lineage link goes up in (reward, index) order, as the
+    /// links are only ever made (a child at least as good, later; a parent
+    /// strictly better; a compressed path to a tip), so no chain can cycle
+    /// and `tip` always ends.
+    pub(crate) fn is_consistent(&self, rewards: &[f64], local: bool) -> bool {
+        let n = rewards.len();
         let expected = if local { n } else { 0 };
+        let up = |i: usize, b: usize| rewards[b] > rewards[i] || rewards[b] == rewards[i] && b > i;
         self.scales.len() == expected
             && self.better.len() == expected
             && self
                 .better
                 .iter()
                 .enumerate()
-                .all(|(i, &b)| b == NO_CHILD || (b as usize) < n && b as usize != i)
+                .all(|(i, &b)| b == NO_CHILD || (b as usize) < n && up(i, b as usize))
             && self
                 .scales
                 .iter()
@@ -276,6 +282,18 @@ mod tests {
     }
 
     #[test]
+    fn a_cycle_of_lineage_links_is_refused() {
+        let mut ls = LocalScales::default();
+        ls.told(&[0.0], 1.0, &[]);
+        ls.told(&[1.0], 1.0, &[1.0]);
+        assert!(ls.is_consistent(&[1.0, 1.0], true));
+        ls.better = alloc::vec![1, 0]; // a damaged checkpoint
+        assert!(!ls.is_consistent(&[1.0, 1.0], true));
+        ls.better = alloc::vec![1, NO_CHILD];
+        assert!(ls.is_consistent(&[1.0, 1.0], true));
+    }
+
+    #[test]
     fn on_a_plateau_the_scale_grows() {
         let mut ls = LocalScales::default();
         ls.told(&[0.0], 1.0, &[]);
@@ -297,7 +315,7 @@ mod tests {
         assert_eq!(ls.scales(), &[1.0, FAILURE_FACTOR, FAILURE_FACTOR]);
         ls.told(&[0.1], 0.0, &[1.0, 1.0, 0.0]);
         assert_eq!(ls.scales()[0], FAILURE_FACTOR);
-        assert!(ls.is_consistent(4, true));
+        assert!(ls.is_consistent(&[1.0, 1.0, 0.0, 0.0], true));
     }
 
     #[test]
@@ -325,6 +343,6 @@ mod tests {
             rewards.push(0.0);
         }
         assert_eq!(ls.scale(0), MIN_SCALE);
-        assert!(ls.is_consistent(rewards.len(), true));
+        assert!(ls.is_consistent(&rewards, true));
     }
 }

@@ -985,10 +985,10 @@ impl Rlpf {
         if self.effective.len() != if sir { n } else { 0 } {
             return bad("effective rewards do not match the particle count");
         }
-        if !self
-            .local
-            .is_consistent(n, self.config.noise_scale == NoiseScale::Local)
-        {
+        if !self.local.is_consistent(
+            self.particles.rewards(),
+            self.config.noise_scale == NoiseScale::Local,
+        ) {
             return bad("local noise scales do not match the particle count");
         }
         let crowding = if self.config.shares() { n } else { 0 };
