@@ -372,3 +372,9 @@ def test_load_rejects_corrupt_file(tmp_path: Path) -> None:
         rlpf.RLPF.load(path)
     with pytest.raises(OSError):
         rlpf.RLPF.load(tmp_path / "missing.rlpf")
+
+
+@pytest.mark.parametrize("power", [0.0, -1.0, 101.0, float("inf"), float("nan")])
+def test_power_outside_its_range_is_refused(power: float) -> None:
+    with pytest.raises(ValueError, match="power"):
+        rlpf.RLPF([(0.0, 1.0)], transform="power", power=power)

@@ -42,7 +42,7 @@ for ε0, λ, g or P_explore after the initial phase; see the README):
   callable receives rewards in the maximised sense (−cost when maximize=False).
 - ``beta=20.0``, ``relative_beta=True``: β of "exp"; relative means
   β = beta / (reward spread), which makes the default scale-free.
-- ``power=2.0``: the exponent of "power" (the paper's (1 + R)²).
+- ``power=2.0``: the exponent of "power" (the paper's (1 + R)²), in (0, 100].
 - ``variant="sis"``: the paper's SIS, or "sir" with resampling.
 - ``resampling="systematic"``: "multinomial", "stratified", "systematic",
   "residual" (SIR resampling and the parents of ``ask(n)``).

@@ -78,10 +78,12 @@ impl Default for Transform {
 impl Transform {
     pub(crate) fn validate(&self) -> Result<()> {
         match *self {
-            Transform::Power { p } if !(p.is_finite() && p > 0.0) => Err(Error::InvalidOption {
+            // Beyond p = 100 the round trip of SIR's mean weight through
+            // (1 + R)^p loses every digit and can overflow the rebuilt CDF.
+            Transform::Power { p } if !(p > 0.0 && p <= 100.0) => Err(Error::InvalidOption {
                 name: "power",
                 value: p,
-                expected: "finite and > 0",
+                expected: "in (0, 100]",
             }),
             Transform::Exp { beta, .. } if !(beta.is_finite() && beta > 0.0 && beta <= 300.0) => {
                 Err(Error::InvalidOption {
