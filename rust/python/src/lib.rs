@@ -726,7 +726,8 @@ impl PyRlpf {
     }
 }
 
-#[pymodule]
+// Safe without the GIL: the class is frozen and its state sits behind a Mutex.
+#[pymodule(gil_used = false)]
 fn _rlpf(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyRlpf>()?;
     m.add_class::<PyMode>()?;
