@@ -178,7 +178,7 @@ fn check_restored(state: &Rlpf) -> Result<()> {
         if !(w.is_finite() && w >= 0.0) {
             return bad("a weight is not finite and >= 0");
         }
-        let gap = (cdf.weight(i) - w).abs();
+        let gap = libm::fabs(cdf.weight(i) - w);
         if gap.is_nan() || gap > tolerance {
             return bad("the CDF does not match the weights");
         }

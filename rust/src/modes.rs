@@ -229,7 +229,10 @@ fn distance(a: &[f64], b: &[f64]) -> f64 {
     let sum: f64 = a
         .iter()
         .zip(b)
-        .map(|(x, y)| ((x / 2.0 - y / 2.0) / big).powi(2))
+        .map(|(x, y)| {
+            let q = (x / 2.0 - y / 2.0) / big;
+            q * q
+        })
         .sum();
     2.0 * big * libm::sqrt(sum)
 }
@@ -403,7 +406,7 @@ impl Rlpf {
                     .iter()
                     .copied()
                     .fold(f64::NEG_INFINITY, f64::max);
-                Ok(best - (1.0 - f) * best.abs())
+                Ok(best - (1.0 - f) * libm::fabs(best))
             }
             Some(MinReward::Fraction(f)) => Err(Error::InvalidOption {
                 name: "min_reward",
