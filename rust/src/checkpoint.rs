@@ -168,17 +168,22 @@ fn check_restored(state: &Rlpf) -> Result<()> {
         return bad("a local noise scale is not finite and > 0");
     }
     // Every weight g(R_i) finite and not negative, and the prefix sums those
-    // of the weights: H(k) − H(k−1) = w_k up to the rounding of a running
-    // sum. (A weight may read 0: a subnormal g(R) shared in a crowded niche,
-    // or a caller's weight far below the running sum, read back from it.)
+    // of the weights: P_{i+1} − P_i is the stored value w_i − c, up to the one
+    // rounding of the running sum at i and of these few operations. So tight
+    // a test also catches a damaged transform reference that the checksum was
+    // made to match. (A weight may read 0: a subnormal g(R) shared in a
+    // crowded niche, or a caller's weight far below the running sum.)
     let cdf = state.cdf();
-    let tolerance = 1e-6 * cdf.total();
+    let (prefix, c) = (cdf.prefix_sums(), cdf.offset());
     for i in 0..n {
         let w = state.weight(i);
         if !(w.is_finite() && w >= 0.0) {
             return bad("a weight is not finite and >= 0");
         }
-        let gap = libm::fabs(cdf.weight(i) - w);
+        let (hi, lo) = (prefix[i], if i == 0 { 0.0 } else { prefix[i - 1] });
+        let gap = libm::fabs((hi - lo) - (w - c));
+        let tolerance =
+            8.0 * f64::EPSILON * (libm::fabs(hi) + libm::fabs(lo) + libm::fabs(w) + libm::fabs(c));
         if gap.is_nan() || gap > tolerance {
             return bad("the CDF does not match the weights");
         }

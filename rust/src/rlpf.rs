@@ -1019,6 +1019,13 @@ impl Rlpf {
         if !self.effective.iter().all(|r| r.is_finite()) {
             return bad("an effective reward is not finite");
         }
+        // The shift's offset comes from the observed minimum: a minimum above
+        // a weighted reward would make that weight negative after a tell.
+        if self.config.transform != Transform::External
+            && !self.weighted().iter().all(|&r| self.weighting.covers(r))
+        {
+            return bad("a reward lies outside the transform's observed range");
+        }
         if (self.told > 0 && self.best_theta.len() != d) || self.told < n as u64 && !sir {
             return bad("best particle or counters are inconsistent");
         }

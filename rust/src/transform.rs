@@ -271,6 +271,12 @@ impl Weighting {
         })
     }
 
+    /// Whether `r` lies within the observed [min, max]: true of every reward
+    /// the weights were computed from; used after decoding.
+    pub(crate) fn covers(&self, r: f64) -> bool {
+        self.count > 0 && self.min <= r && r <= self.max
+    }
+
     /// Whether the references are usable; used after decoding.
     pub(crate) fn is_consistent(&self) -> bool {
         // β and the reference spread may be +inf in a valid state (a relative β
