@@ -38,7 +38,6 @@
 
 use alloc::vec::Vec;
 
-use crate::bounds::Bounds;
 use crate::error::{Error, Result};
 use crate::rlpf::Rlpf;
 
@@ -107,17 +106,11 @@ impl Rlpf {
             return Err(err("payload has bytes after the state"));
         }
         state.reindex();
-        // The box first: every other check measures against it.
-        let b = state.config().bounds();
-        if b.dim() == 0 || Bounds::from_vecs(b.low().to_vec(), b.high().to_vec()).is_err() {
-            return Err(err("the bounds are not a valid box"));
-        }
         // Options that do not validate are a damaged checkpoint, not a caller's mistake.
         state.check_state().map_err(|e| match e {
             Error::Decode { .. } => e,
             _ => err("the configuration in the checkpoint is invalid"),
         })?;
-        check_restored(&state)?;
         Ok(state)
     }
 
@@ -136,59 +129,6 @@ impl Rlpf {
         })?;
         Self::from_bytes(&bytes)
     }
-}
-
-// Counters above this are corruption (2^62 trials would take millennia), and
-// would overflow on the next ask.
-const MAX_COUNTER: u64 = 1 << 62;
-
-/// The checks of a decoded state that the public API can make, beyond
-/// `check_state`: the best particle, the capacity, the weights, and the CDF
-/// against a fresh rebuild from the weights.
-fn check_restored(state: &Rlpf) -> Result<()> {
-    let bad = |reason| Err(Error::Decode { reason });
-    let n = state.len();
-    let bounds = state.config().bounds();
-    if state.trials() > MAX_COUNTER || state.told() > MAX_COUNTER {
-        return bad("counters are out of range");
-    }
-    if let Some((theta, reward)) = state.best() {
-        if !(bounds.contains(theta) && reward.is_finite()) {
-            return bad("the best particle lies outside the bounds or has a non-finite reward");
-        }
-    }
-    if state.config().capacity_limit().is_some_and(|c| n > c) {
-        return bad("more particles than the capacity");
-    }
-    if state
-        .local_scales()
-        .iter()
-        .any(|s| !(s.is_finite() && *s > 0.0))
-    {
-        return bad("a local noise scale is not finite and > 0");
-    }
-    // Every weight g(R_i) finite and not negative, and the prefix sums those
-    // of the weights: P_{i+1} − P_i is the stored value w_i − c, up to the one
-    // rounding of the running sum at i and of these few operations. So tight
-    // a test also catches a damaged transform reference that the checksum was
-    // made to match. (A weight may read 0: a subnormal g(R) shared in a
-    // crowded niche, or a caller's weight far below the running sum.)
-    let cdf = state.cdf();
-    let (prefix, c) = (cdf.prefix_sums(), cdf.offset());
-    for i in 0..n {
-        let w = state.weight(i);
-        if !(w.is_finite() && w >= 0.0) {
-            return bad("a weight is not finite and >= 0");
-        }
-        let (hi, lo) = (prefix[i], if i == 0 { 0.0 } else { prefix[i - 1] });
-        let gap = libm::fabs((hi - lo) - (w - c));
-        let tolerance =
-            8.0 * f64::EPSILON * (libm::fabs(hi) + libm::fabs(lo) + libm::fabs(w) + libm::fabs(c));
-        if gap.is_nan() || gap > tolerance {
-            return bad("the CDF does not match the weights");
-        }
-    }
-    Ok(())
 }
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same
@@ -303,7 +243,7 @@ mod tests {
                 let mut p = payload.to_vec();
                 p[at] = p[at].wrapping_add(delta);
                 if let Ok(state) = Rlpf::from_bytes(&framed(&p)) {
-                    assert!(check_restored(&state).is_ok());
+                    assert!(state.check_state().is_ok());
                 }
             }
         }
@@ -312,7 +252,7 @@ mod tests {
     #[test]
     fn restored_weights_match_their_cdf() {
         let opt = trained();
-        assert!(check_restored(&opt).is_ok());
+        assert!(opt.check_state().is_ok());
         let back = Rlpf::from_bytes(&opt.to_bytes()).unwrap();
         for i in 0..back.len() {
             assert_eq!(back.weight(i), opt.weight(i));

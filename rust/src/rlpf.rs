@@ -972,6 +972,11 @@ impl Rlpf {
     #[cfg(feature = "serde")]
     pub(crate) fn check_state(&self) -> Result<()> {
         let bad = |reason| Err(Error::Decode { reason });
+        // The box first: every other check measures against it.
+        let b = &self.config.bounds;
+        if b.dim() == 0 || Bounds::from_vecs(b.low().to_vec(), b.high().to_vec()).is_err() {
+            return bad("the bounds are not a valid box");
+        }
         self.config.validate()?;
         let d = self.dim();
         let n = self.particles.len();
@@ -1029,6 +1034,17 @@ impl Rlpf {
         if (self.told > 0 && self.best_theta.len() != d) || self.told < n as u64 && !sir {
             return bad("best particle or counters are inconsistent");
         }
+        // 2^62 trials would take millennia; more is corruption, and would
+        // overflow on the next ask.
+        if self.trials > 1 << 62 || self.told > 1 << 62 {
+            return bad("counters are out of range");
+        }
+        if self.told > 0 && !(b.contains(&self.best_theta) && self.best_reward.is_finite()) {
+            return bad("the best particle lies outside the bounds or has a non-finite reward");
+        }
+        if self.config.capacity.is_some_and(|c| n > c) {
+            return bad("more particles than the capacity");
+        }
         for i in 0..n {
             if self
                 .config
@@ -1051,6 +1067,27 @@ impl Rlpf {
         let total = self.cdf.total();
         if n > 0 && (total.is_nan() || total <= 0.0) {
             return bad("CDF total is not positive");
+        }
+        // Every weight g(R_i) finite and not negative, and the prefix sums those
+        // of the weights: P_{i+1} − P_i is the stored value w_i − c, up to the one
+        // rounding of the running sum at i and of these few operations. So tight
+        // a test also catches a damaged transform reference that the checksum was
+        // made to match. (A weight may read 0: a subnormal g(R) shared in a
+        // crowded niche, or a caller's weight far below the running sum.)
+        let (prefix, c) = (self.cdf.prefix_sums(), self.cdf.offset());
+        for i in 0..n {
+            let w = self.weight(i);
+            if !(w.is_finite() && w >= 0.0) {
+                return bad("a weight is not finite and >= 0");
+            }
+            let (hi, lo) = (prefix[i], if i == 0 { 0.0 } else { prefix[i - 1] });
+            let gap = libm::fabs((hi - lo) - (w - c));
+            let tolerance = 8.0
+                * f64::EPSILON
+                * (libm::fabs(hi) + libm::fabs(lo) + libm::fabs(w) + libm::fabs(c));
+            if gap.is_nan() || gap > tolerance {
+                return bad("the CDF does not match the weights");
+            }
         }
         Ok(())
     }
