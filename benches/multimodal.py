@@ -38,6 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import rlpf
+from rlpf.problems import himmelblau
 
 ACCURACIES = (1e-1, 1e-2, 1e-3, 1e-4, 1e-5)
 
@@ -56,12 +57,6 @@ class Problem:
 def equal_maxima(x: np.ndarray) -> np.ndarray:
     """CEC 2013 F2: sin^6(5πx) on [0, 1], five optima of value 1."""
     return np.prod(np.sin(5.0 * np.pi * x) ** 6, axis=1)
-
-
-def himmelblau(x: np.ndarray) -> np.ndarray:
-    """CEC 2013 F4: 200 − (x² + y − 11)² − (x + y² − 7)² on [−6, 6]², four optima of value 200."""
-    a, b = x[:, 0], x[:, 1]
-    return 200.0 - (a**2 + b - 11.0) ** 2 - (a + b**2 - 7.0) ** 2
 
 
 def six_hump_camel(x: np.ndarray) -> np.ndarray:

@@ -6,18 +6,7 @@ import numpy as np
 import pytest
 
 import rlpf
-
-# Himmelblau's function, maximised (CEC 2013 niching benchmark F4): four global
-# optima of value 200 in [-6, 6]^2.
-HIMMELBLAU_OPTIMA = np.array(
-    [[3.0, 2.0], [-2.805118, 3.131312], [-3.779310, -3.283186], [3.584428, -1.848126]]
-)
-
-
-def himmelblau(x: np.ndarray) -> np.ndarray:
-    x = np.atleast_2d(x)
-    a, b = x[:, 0], x[:, 1]
-    return 200.0 - (a**2 + b - 11.0) ** 2 - (a + b**2 - 7.0) ** 2
+from rlpf.problems import HIMMELBLAU_BOUNDS, HIMMELBLAU_OPTIMA, himmelblau
 
 
 def two_peaks(x: np.ndarray) -> np.ndarray:
@@ -50,7 +39,7 @@ def test_finds_both_peaks_in_1d(seed: int) -> None:
 # error of 1e-6).
 @pytest.mark.parametrize("seed", [0, 4, 9])
 def test_finds_the_four_optima_of_himmelblau_precisely(seed: int) -> None:
-    opt = run(himmelblau, [(-6.0, 6.0), (-6.0, 6.0)], seed, 10_000)
+    opt = run(himmelblau, HIMMELBLAU_BOUNDS, seed, 10_000)
     modes = opt.modes(min_reward=199.0, radius=0.5)
     assert len(modes) == 4
     nearest = [np.linalg.norm(HIMMELBLAU_OPTIMA - m.theta, axis=1) for m in modes]
@@ -60,7 +49,7 @@ def test_finds_the_four_optima_of_himmelblau_precisely(seed: int) -> None:
 
 
 def test_invariants() -> None:
-    opt = run(himmelblau, [(-6.0, 6.0), (-6.0, 6.0)], 1, 5000)
+    opt = run(himmelblau, HIMMELBLAU_BOUNDS, 1, 5000)
     thetas, rewards = opt.thetas, opt.rewards
     for radius in (None, 0.1, 1.0):
         modes = opt.modes(radius=radius)
@@ -82,7 +71,7 @@ def test_invariants() -> None:
 
 
 def test_min_reward_absolute_and_fraction() -> None:
-    opt = run(himmelblau, [(-6.0, 6.0), (-6.0, 6.0)], 3, 3000)
+    opt = run(himmelblau, HIMMELBLAU_BOUNDS, 3, 3000)
     assert opt.best is not None
     best = opt.best[1]
     assert all(m.reward >= 150.0 for m in opt.modes(min_reward=150.0))

@@ -253,3 +253,12 @@ def test_non_numeric_raises(fn: object, bad: object) -> None:
     with pytest.raises(ValueError, match="theta") as info:
         fn(bad)
     assert repr(bad) in str(info.value) or str(bad) in str(info.value)
+
+
+def test_himmelblau_peaks_at_its_four_optima() -> None:
+    values = problems.himmelblau(problems.HIMMELBLAU_OPTIMA)
+    np.testing.assert_allclose(values, problems.HIMMELBLAU_MAX_VALUE, atol=1e-8)
+    assert isinstance(problems.himmelblau(np.array([3.0, 2.0])), float)
+    assert problems.himmelblau(np.zeros(2)) == 200.0 - 121.0 - 49.0
+    with pytest.raises(ValueError, match="theta"):
+        problems.himmelblau(np.zeros(3))

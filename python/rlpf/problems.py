@@ -35,6 +35,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "HIMMELBLAU_BOUNDS",
+    "HIMMELBLAU_MAX_VALUE",
+    "HIMMELBLAU_OPTIMA",
     "PAPER_1D_BOUNDS",
     "PAPER_1D_MAX_THETA",
     "PAPER_1D_MAX_VALUE",
@@ -44,6 +47,7 @@ __all__ = [
     "PAPER_2D_BOUNDS",
     "PAPER_2D_MAX_VALUE",
     "PAPER_2D_OPTIMAL_THETA1",
+    "himmelblau",
     "paper_1d",
     "paper_2d",
 ]
@@ -191,4 +195,35 @@ def paper_2d(theta: ArrayLike) -> float | NDArray[np.float64]:
     t1 = points[:, 0]
     dist = np.minimum(np.abs(t1 + 25.0), np.abs(t1 - 25.0))
     values = PAPER_2D_MAX_VALUE - dist * dist
+    return _finish(np.asarray(values, dtype=np.float64), single)
+
+
+# --------------------------------------------------------------------------
+# A multimodal benchmark with known optima (CEC 2013 niching, F4)
+# --------------------------------------------------------------------------
+
+HIMMELBLAU_BOUNDS: Final = ((-6.0, 6.0), (-6.0, 6.0))
+HIMMELBLAU_MAX_VALUE: Final = 200.0
+HIMMELBLAU_OPTIMA: Final = np.array(
+    [[3.0, 2.0], [-2.805118, 3.131312], [-3.779310, -3.283186], [3.584428, -1.848126]]
+)
+HIMMELBLAU_OPTIMA.flags.writeable = False
+
+
+def himmelblau(theta: ArrayLike) -> float | NDArray[np.float64]:
+    r"""Himmelblau's function, maximised: four global optima far apart.
+
+    .. math::
+
+        R(\theta) = 200 - (\theta_1^2 + \theta_2 - 11)^2 - (\theta_1 + \theta_2^2 - 7)^2
+
+    As F4 of the CEC 2013 niching benchmark (Li, Engelbrecht & Epitropakis
+    2013): on ``HIMMELBLAU_BOUNDS = [-6, 6]^2`` the maximum
+    ``HIMMELBLAU_MAX_VALUE = 200`` is reached at the four rows of
+    ``HIMMELBLAU_OPTIMA`` (to 6 decimals). Shapes and errors as for
+    :func:`paper_2d`.
+    """
+    points, single = _as_points(theta, 2)
+    a, b = points[:, 0], points[:, 1]
+    values = HIMMELBLAU_MAX_VALUE - (a * a + b - 11.0) ** 2 - (a + b * b - 7.0) ** 2
     return _finish(np.asarray(values, dtype=np.float64), single)
