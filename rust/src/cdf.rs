@@ -57,6 +57,12 @@ impl Cdf {
         }
     }
 
+    /// Room for `m` more weights, or an error and no change.
+    pub(crate) fn try_reserve(&mut self, m: usize) -> crate::Result<()> {
+        crate::error::reserve(&mut self.prefix, m, "CDF")?;
+        crate::error::reserve(&mut self.top, m / BLOCK + 1, "CDF")
+    }
+
     /// Number of weights.
     pub fn len(&self) -> usize {
         self.prefix.len()
@@ -157,6 +163,7 @@ impl Cdf {
     }
 
     /// Rebuilds the block index from the prefix sums (after decoding).
+    #[cfg(any(test, feature = "serde"))]
     pub(crate) fn reindex(&mut self) {
         self.top = self
             .prefix

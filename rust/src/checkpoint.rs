@@ -44,14 +44,10 @@ use crate::rlpf::Rlpf;
 /// The first bytes of every checkpoint.
 pub const MAGIC: [u8; 4] = *b"RLPF";
 /// The format version written by this build.
-pub const FORMAT_VERSION: u16 = 2;
+pub const FORMAT_VERSION: u16 = 3;
 const HEADER: usize = 4 + 2 + 8 + 8;
 
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
-        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
-    })
-}
+use crate::hash::fnv1a_bytes as fnv1a;
 
 impl Rlpf {
     /// The whole state as bytes (see the module docs for the format).
@@ -69,49 +65,16 @@ impl Rlpf {
 
     /// Restores a state written by [`Rlpf::to_bytes`].
     pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
-        let err = |reason| Error::Decode { reason };
-        if bytes.len() < 4 || bytes[..4] != MAGIC {
-            return Err(err("not an rlpf checkpoint (bad magic)"));
-        }
-        if bytes.len() < HEADER {
-            return Err(err("truncated header"));
-        }
-        let version = u16::from_le_bytes([bytes[4], bytes[5]]);
-        if version != FORMAT_VERSION {
-            return Err(err(if version > FORMAT_VERSION {
-                "format version is newer than this build reads"
-            } else {
-                "unknown older format version"
-            }));
-        }
-        let word = |at: usize| {
-            let mut w = [0u8; 8];
-            w.copy_from_slice(&bytes[at..at + 8]);
-            u64::from_le_bytes(w)
-        };
-        let (len, sum) = (word(6), word(14));
+        let header = bytes.get(..HEADER.min(bytes.len())).unwrap_or(&[]);
+        let (len, sum) = check_header(header)?;
         let payload = &bytes[HEADER..];
         if (payload.len() as u64) < len {
-            return Err(err("truncated payload"));
+            return Err(decode("truncated payload"));
         }
         if (payload.len() as u64) > len {
-            return Err(err("trailing bytes after the payload"));
+            return Err(decode("trailing bytes after the payload"));
         }
-        if fnv1a(payload) != sum {
-            return Err(err("checksum mismatch (corrupted bytes)"));
-        }
-        let (mut state, rest): (Rlpf, &[u8]) =
-            postcard::take_from_bytes(payload).map_err(|_| err("payload does not decode"))?;
-        if !rest.is_empty() {
-            return Err(err("payload has bytes after the state"));
-        }
-        state.reindex();
-        // Options that do not validate are a damaged checkpoint, not a caller's mistake.
-        state.check_state().map_err(|e| match e {
-            Error::Decode { .. } => e,
-            _ => err("the configuration in the checkpoint is invalid"),
-        })?;
-        Ok(state)
+        decode_payload(payload, sum)
     }
 
     /// Writes [`Rlpf::to_bytes`] to `path` atomically, see [`write_atomic`].
@@ -120,14 +83,104 @@ impl Rlpf {
         write_atomic(path.as_ref(), &self.to_bytes())
     }
 
-    /// Reads a checkpoint written by [`Rlpf::save`].
+    /// Reads a checkpoint written by [`Rlpf::save`]. Only a regular file is
+    /// read (never a device or a pipe, which could block or never end), and
+    /// only as far as its header allows: the header is checked first, then
+    /// exactly the payload length it states is read, so a foreign or huge
+    /// file is refused after 22 bytes.
     #[cfg(feature = "std")]
     pub fn load<P: AsRef<std::path::Path>>(path: P) -> Result<Self> {
+        use std::io::Read;
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|e| Error::Io {
-            reason: alloc::format!("{}: {e}", path.display()),
-        })?;
-        Self::from_bytes(&bytes)
+        let io = |e: std::io::Error| io_error(path, &e);
+        // Checked before opening: opening a pipe blocks until it has a writer.
+        if !std::fs::metadata(path).map_err(io)?.is_file() {
+            return Err(not_a_file(path));
+        }
+        let file = std::fs::File::open(path).map_err(io)?;
+        let size = file.metadata().map_err(io)?;
+        if !size.is_file() {
+            return Err(not_a_file(path));
+        }
+        let mut reader = std::io::BufReader::new(file);
+        let mut header = Vec::with_capacity(HEADER);
+        (&mut reader)
+            .take(HEADER as u64)
+            .read_to_end(&mut header)
+            .map_err(io)?;
+        let (len, sum) = check_header(&header)?;
+        let available = size.len().saturating_sub(HEADER as u64);
+        if available < len {
+            return Err(decode("truncated payload"));
+        }
+        // The file may still change under us: read at most what the header
+        // states, then refuse whatever follows.
+        let mut payload = Vec::new();
+        payload
+            .try_reserve_exact(len as usize)
+            .map_err(|_| decode("payload length exceeds the memory available"))?;
+        (&mut reader)
+            .take(len)
+            .read_to_end(&mut payload)
+            .map_err(io)?;
+        if (payload.len() as u64) < len {
+            return Err(decode("truncated payload"));
+        }
+        let mut extra = [0u8; 1];
+        if reader.read(&mut extra).map_err(io)? > 0 {
+            return Err(decode("trailing bytes after the payload"));
+        }
+        decode_payload(&payload, sum)
+    }
+}
+
+fn decode(reason: &'static str) -> Error {
+    Error::Decode { reason }
+}
+
+/// Checks the magic and the version of a header (`HEADER` bytes, or fewer
+/// when the input is shorter) and returns the payload length and checksum.
+fn check_header(bytes: &[u8]) -> Result<(u64, u64)> {
+    if bytes.len() < 4 || bytes[..4] != MAGIC {
+        return Err(decode("not an rlpf checkpoint (bad magic)"));
+    }
+    if bytes.len() < HEADER {
+        return Err(decode("truncated header"));
+    }
+    let version = u16::from_le_bytes([bytes[4], bytes[5]]);
+    if version != FORMAT_VERSION {
+        return Err(decode(if version > FORMAT_VERSION {
+            "format version is newer than this build reads"
+        } else {
+            "unknown older format version"
+        }));
+    }
+    let word = |at: usize| {
+        let mut w = [0u8; 8];
+        w.copy_from_slice(&bytes[at..at + 8]);
+        u64::from_le_bytes(w)
+    };
+    Ok((word(6), word(14)))
+}
+
+/// Verifies the checksum, decodes the state and checks it.
+fn decode_payload(payload: &[u8], sum: u64) -> Result<Rlpf> {
+    if fnv1a(payload) != sum {
+        return Err(decode("checksum mismatch (corrupted bytes)"));
+    }
+    let (state, rest): (Rlpf, &[u8]) =
+        postcard::take_from_bytes(payload).map_err(|_| decode("payload does not decode"))?;
+    if !rest.is_empty() {
+        return Err(decode("payload has bytes after the state"));
+    }
+    state.restored()
+}
+
+#[cfg(feature = "std")]
+fn not_a_file(path: &std::path::Path) -> Error {
+    Error::Io {
+        kind: crate::error::IoKind::Other,
+        reason: alloc::format!("{}: not a regular file", path.display()),
     }
 }
 
@@ -164,9 +217,15 @@ pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
-    result.map_err(|e: std::io::Error| Error::Io {
+    result.map_err(|e: std::io::Error| io_error(path, &e))
+}
+
+#[cfg(feature = "std")]
+fn io_error(path: &std::path::Path, e: &std::io::Error) -> Error {
+    Error::Io {
+        kind: e.into(),
         reason: alloc::format!("{}: {e}", path.display()),
-    })
+    }
 }
 
 #[cfg(test)]
@@ -268,6 +327,12 @@ mod tests {
         opt.save(&path).unwrap();
         assert_eq!(Rlpf::load(&path).unwrap(), opt);
         std::fs::remove_file(&path).unwrap();
-        assert!(matches!(Rlpf::load(&path), Err(Error::Io { .. })));
+        assert!(matches!(
+            Rlpf::load(&path),
+            Err(Error::Io {
+                kind: crate::error::IoKind::NotFound,
+                ..
+            })
+        ));
     }
 }

@@ -52,8 +52,38 @@ pub enum Error {
     },
     /// A checkpoint could not be decoded (`reason` says why).
     Decode { reason: &'static str },
-    /// A file operation failed (std only).
-    Io { reason: alloc::string::String },
+    /// Memory for `elements` more entries of `what` could not be allocated;
+    /// nothing was changed.
+    Memory { what: &'static str, elements: usize },
+    /// A file operation failed (std only); `kind` says which class of failure.
+    Io {
+        kind: IoKind,
+        reason: alloc::string::String,
+    },
+}
+
+/// The class of a failed file operation, without `std`: what a caller can
+/// act on (a missing file, a refused permission) apart from the rest.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum IoKind {
+    /// The file or a folder of its path does not exist.
+    NotFound,
+    /// The operating system refused the access.
+    PermissionDenied,
+    /// Any other failure.
+    Other,
+}
+
+#[cfg(feature = "std")]
+impl From<&std::io::Error> for IoKind {
+    fn from(e: &std::io::Error) -> Self {
+        match e.kind() {
+            std::io::ErrorKind::NotFound => IoKind::NotFound,
+            std::io::ErrorKind::PermissionDenied => IoKind::PermissionDenied,
+            _ => IoKind::Other,
+        }
+    }
 }
 
 /// `Result` with rlpf's [`Error`].
@@ -106,12 +136,30 @@ impl fmt::Display for Error {
             }
             Error::Unsupported { what, needs } => write!(f, "{what} needs {needs}"),
             Error::Decode { reason } => write!(f, "cannot restore state: {reason}"),
-            Error::Io { reason } => write!(f, "checkpoint file error: {reason}"),
+            Error::Memory { what, elements } => write!(
+                f,
+                "out of memory: {elements} more entries of {what} could not be allocated"
+            ),
+            Error::Io { reason, .. } => write!(f, "checkpoint file error: {reason}"),
         }
     }
 }
 
 impl core::error::Error for Error {}
+
+/// Reserves room for `additional` more elements of `v`, or says which
+/// buffer could not grow. Amortised like `push`, so reserving before every
+/// append costs nothing once the buffer has grown.
+pub(crate) fn reserve<T>(
+    v: &mut alloc::vec::Vec<T>,
+    additional: usize,
+    what: &'static str,
+) -> Result<()> {
+    v.try_reserve(additional).map_err(|_| Error::Memory {
+        what,
+        elements: additional,
+    })
+}
 
 /// `[i]` for the i-th element of a batch, nothing for a single value.
 struct Pos(Option<usize>);

@@ -50,6 +50,7 @@ pub mod cdf;
 #[cfg(feature = "serde")]
 pub mod checkpoint;
 pub mod error;
+mod hash;
 pub mod local_scale;
 pub mod modes;
 pub mod niche;
@@ -62,12 +63,13 @@ pub mod transform;
 
 pub use bounds::Bounds;
 pub use cdf::Cdf;
-pub use error::{Error, Result};
+pub use error::{Error, IoKind, Result};
 pub use local_scale::NoiseScale;
 pub use modes::{MinReward, Mode};
 pub use noise::{Boundary, Noise, NoiseKind};
 pub use particles::{Particle, ParticleSet};
 pub use resample::Resampling;
+pub use rlpf::config;
 pub use rlpf::{Config, Rlpf, Variant};
 pub use schedule::Schedule;
 pub use transform::Transform;

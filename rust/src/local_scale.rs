@@ -92,7 +92,7 @@ struct Pending {
 /// The scales of the particles and the open asks.
 #[derive(Debug, Clone, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub struct LocalScales {
+pub(crate) struct LocalScales {
     scales: Vec<f64>,
     // The best child that improved on each particle (u32::MAX: none yet).
     better: Vec<u32>,
@@ -110,37 +110,24 @@ impl PartialEq for LocalScales {
 
 /// FNV-1a over the bits of θ: asks and tells of one θ hash alike.
 fn key(theta: &[f64]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for x in theta {
-        h ^= x.to_bits();
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
+    crate::hash::fnv1a(theta.iter().map(|x| x.to_bits()))
 }
 
 impl LocalScales {
-    /// Room for `n` particles.
-    pub fn with_capacity(n: usize) -> Self {
-        LocalScales {
-            scales: Vec::with_capacity(n),
-            better: Vec::with_capacity(n),
-            ..Self::default()
-        }
-    }
-
     /// The scale of particle `i`.
     #[inline]
-    pub fn scale(&self, i: usize) -> f64 {
+    pub(crate) fn scale(&self, i: usize) -> f64 {
         self.scales[i]
     }
 
     /// The scales, one per particle.
-    pub fn scales(&self) -> &[f64] {
+    pub(crate) fn scales(&self) -> &[f64] {
         &self.scales
     }
 
     /// Open asks.
-    pub fn pending(&self) -> usize {
+    #[cfg(test)]
+    pub(crate) fn pending(&self) -> usize {
         self.pending.len()
     }
 
@@ -159,6 +146,12 @@ impl LocalScales {
             i = next;
         }
         t
+    }
+
+    /// Room for `m` more particles, or an error and no change.
+    pub(crate) fn try_reserve(&mut self, m: usize) -> crate::Result<()> {
+        crate::error::reserve(&mut self.scales, m, "local scales")?;
+        crate::error::reserve(&mut self.better, m, "local scales")
     }
 
     /// Records that `theta` was asked as a child of `parent`.
@@ -234,9 +227,10 @@ impl LocalScales {
     /// links are only ever made (a child at least as good, later; a parent
     /// strictly better; a compressed path to a tip), so no chain can cycle
     /// and `tip` always ends.
-    pub(crate) fn is_consistent(&self, rewards: &[f64], local: bool) -> bool {
+    #[cfg(feature = "serde")]
+    pub(crate) fn is_consistent(&self, rewards: &[f64]) -> bool {
         let n = rewards.len();
-        let expected = if local { n } else { 0 };
+        let expected = n;
         let up = |i: usize, b: usize| rewards[b] > rewards[i] || rewards[b] == rewards[i] && b > i;
         self.scales.len() == expected
             && self.better.len() == expected
@@ -286,11 +280,11 @@ mod tests {
         let mut ls = LocalScales::default();
         ls.told(&[0.0], 1.0, &[]);
         ls.told(&[1.0], 1.0, &[1.0]);
-        assert!(ls.is_consistent(&[1.0, 1.0], true));
+        assert!(ls.is_consistent(&[1.0, 1.0]));
         ls.better = alloc::vec![1, 0]; // a damaged checkpoint
-        assert!(!ls.is_consistent(&[1.0, 1.0], true));
+        assert!(!ls.is_consistent(&[1.0, 1.0]));
         ls.better = alloc::vec![1, NO_CHILD];
-        assert!(ls.is_consistent(&[1.0, 1.0], true));
+        assert!(ls.is_consistent(&[1.0, 1.0]));
     }
 
     #[test]
@@ -315,7 +309,7 @@ mod tests {
         assert_eq!(ls.scales(), &[1.0, FAILURE_FACTOR, FAILURE_FACTOR]);
         ls.told(&[0.1], 0.0, &[1.0, 1.0, 0.0]);
         assert_eq!(ls.scales()[0], FAILURE_FACTOR);
-        assert!(ls.is_consistent(&[1.0, 1.0, 0.0, 0.0], true));
+        assert!(ls.is_consistent(&[1.0, 1.0, 0.0, 0.0]));
     }
 
     #[test]
@@ -343,6 +337,6 @@ mod tests {
             rewards.push(0.0);
         }
         assert_eq!(ls.scale(0), MIN_SCALE);
-        assert!(ls.is_consistent(&rewards, true));
+        assert!(ls.is_consistent(&rewards));
     }
 }

@@ -29,10 +29,34 @@ use alloc::vec::Vec;
 
 const EMPTY: u64 = 0;
 
+/// What sharing keeps: the particles per cell, and each particle's m_i.
+#[derive(Debug, Clone, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub(crate) struct Sharing {
+    pub(crate) niches: Niches,
+    pub(crate) crowding: Vec<u32>,
+}
+
+impl Sharing {
+    /// Room in the table for `m` more particles, each perhaps in a new cell,
+    /// or an error and no change; it may rehash the table, so it comes after
+    /// every other check of a tell.
+    pub(crate) fn try_reserve(&mut self, m: usize) -> crate::Result<()> {
+        self.niches.try_reserve(m)
+    }
+
+    /// Whether the table is well formed and every m_i counts at least the
+    /// particle itself; used after decoding.
+    #[cfg(feature = "serde")]
+    pub(crate) fn is_consistent(&self) -> bool {
+        self.niches.is_consistent() && !self.crowding.contains(&0)
+    }
+}
+
 /// Counts of particles per occupied cell.
 #[derive(Debug, Clone, PartialEq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub struct Niches {
+pub(crate) struct Niches {
     // (key, count) slots; key EMPTY marks a free slot. Length 0 or a power of two.
     slots: Vec<(u64, u32)>,
     occupied: usize,
@@ -41,15 +65,14 @@ pub struct Niches {
 impl Niches {
     /// The key of θ's cell: FNV-1a over the cell coordinates floor((θ_j − low_j)/width_j).
     /// θ lies inside the bounds, so the quotients are >= 0 and truncation is floor.
-    pub fn key(theta: &[f64], low: &[f64], width: &[f64]) -> u64 {
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        for ((&x, &lo), &w) in theta.iter().zip(low).zip(width) {
-            let cell = ((x - lo) / w) as u64;
-            h ^= cell;
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
-        }
+    pub(crate) fn key(theta: &[f64], low: &[f64], width: &[f64]) -> u64 {
+        let cells = theta
+            .iter()
+            .zip(low)
+            .zip(width)
+            .map(|((&x, &lo), &w)| ((x - lo) / w) as u64);
         // Keys never equal EMPTY.
-        h | 1
+        crate::hash::fnv1a(cells) | 1
     }
 
     fn slot(&self, key: u64) -> usize {
@@ -64,7 +87,7 @@ impl Niches {
 
     /// Adds a particle to the cell `key` and returns m: the particles of the
     /// cell now, this one included.
-    pub fn add(&mut self, key: u64) -> u32 {
+    pub(crate) fn add(&mut self, key: u64) -> u32 {
         if 2 * (self.occupied + 1) > self.slots.len() {
             self.grow();
         }
@@ -78,7 +101,7 @@ impl Niches {
     }
 
     /// The particles told so far in the cell `key`.
-    pub fn count(&self, key: u64) -> u32 {
+    pub(crate) fn count(&self, key: u64) -> u32 {
         if self.slots.is_empty() {
             return 0;
         }
@@ -91,14 +114,42 @@ impl Niches {
     }
 
     /// Forgets every count.
-    pub fn clear(&mut self) {
+    pub(crate) fn clear(&mut self) {
         self.slots.iter_mut().for_each(|s| *s = (EMPTY, 0));
         self.occupied = 0;
     }
 
+    /// Room for `m` more occupied cells without growing in `add`.
+    fn try_reserve(&mut self, m: usize) -> crate::Result<()> {
+        let full = || crate::Error::Memory {
+            what: "niche table",
+            elements: m,
+        };
+        let needed = self
+            .occupied
+            .checked_add(m)
+            .and_then(|c| c.checked_mul(2))
+            .ok_or_else(full)?;
+        let mut size = self.slots.len().max(16);
+        while size < needed {
+            size = size.checked_mul(2).ok_or_else(full)?;
+        }
+        if size > self.slots.len() {
+            let mut slots = Vec::new();
+            crate::error::reserve(&mut slots, size, "niche table")?;
+            slots.resize(size, (EMPTY, 0));
+            self.rehash_into(slots);
+        }
+        Ok(())
+    }
+
     fn grow(&mut self) {
         let size = (2 * self.slots.len()).max(16);
-        let old = core::mem::replace(&mut self.slots, vec![(EMPTY, 0); size]);
+        self.rehash_into(vec![(EMPTY, 0); size]);
+    }
+
+    fn rehash_into(&mut self, slots: Vec<(u64, u32)>) {
+        let old = core::mem::replace(&mut self.slots, slots);
         for (key, count) in old {
             if key != EMPTY {
                 let i = self.slot(key);
@@ -108,6 +159,7 @@ impl Niches {
     }
 
     /// Whether the table is well formed; used after decoding.
+    #[cfg(any(test, feature = "serde"))]
     pub(crate) fn is_consistent(&self) -> bool {
         // At most half full, so every probe ends; and every key where a probe finds it.
         (self.slots.is_empty() || self.slots.len().is_power_of_two())

@@ -67,6 +67,16 @@ impl ParticleSet {
         self.rewards.is_empty()
     }
 
+    /// Room for `m` more particles, or an error and no change.
+    pub(crate) fn try_reserve(&mut self, m: usize) -> crate::Result<()> {
+        let values = m.checked_mul(self.dim).ok_or(crate::Error::Memory {
+            what: "particles",
+            elements: usize::MAX,
+        })?;
+        crate::error::reserve(&mut self.thetas, values, "particles")?;
+        crate::error::reserve(&mut self.rewards, m, "particles")
+    }
+
     /// Line 25: S = S ∪ {p_n}. `theta` must have length d.
     #[inline]
     pub fn push(&mut self, theta: &[f64], reward: f64) {

@@ -72,7 +72,8 @@ impl Default for Schedule {
     }
 }
 
-fn probability(name: &'static str, p: f64) -> Result<()> {
+/// `p` is a probability in [0, 1]; `name` names it in the error.
+pub(crate) fn check_probability(name: &'static str, p: f64) -> Result<()> {
     if (0.0..=1.0).contains(&p) {
         Ok(())
     } else {
@@ -87,10 +88,10 @@ fn probability(name: &'static str, p: f64) -> Result<()> {
 impl Schedule {
     pub(crate) fn validate(&self) -> Result<()> {
         match *self {
-            Schedule::Constant(p) => probability("p_explore", p),
-            Schedule::Initial { floor } => probability("p_explore", floor),
+            Schedule::Constant(p) => check_probability("p_explore", p),
+            Schedule::Initial { floor } => check_probability("p_explore", floor),
             Schedule::Linear { floor, over } => {
-                probability("p_explore", floor)?;
+                check_probability("p_explore", floor)?;
                 if over == 0 {
                     return Err(Error::InvalidOption {
                         name: "over",
@@ -101,7 +102,7 @@ impl Schedule {
                 Ok(())
             }
             Schedule::Exponential { floor, rate } => {
-                probability("p_explore", floor)?;
+                check_probability("p_explore", floor)?;
                 if !(rate > 0.0 && rate < 1.0) {
                     return Err(Error::InvalidOption {
                         name: "rate",

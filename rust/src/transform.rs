@@ -22,7 +22,7 @@
 //!   `(1 + R)^p` exactly;
 //! - `Exp` with `relative = true` (the scale-free default): β = beta / spread,
 //!   the spread taken at the last rebuild, so the best particle outweighs the
-//!   worst by about e^beta (e^10 by default) whatever the reward units; the exponent is clamped
+//!   worst by about e^beta ([`DEFAULT_BETA`]) whatever the reward units; the exponent is clamped
 //!   to ≥ −700 so that huge or tiny rewards never underflow a weight to 0;
 //! - a weight that would still be non-finite or ≤ 0 (identity on R ≤ 0, a
 //!   power of a huge reward, a sum that overflows) rejects the tell with
@@ -66,13 +66,21 @@ pub enum Transform {
 }
 
 impl Default for Transform {
-    /// Scale-free exponential weighting, `exp(5 (R − max R) / spread)`.
+    /// [`Transform::EXP`]: scale-free exponential weighting.
     fn default() -> Self {
-        Transform::Exp {
-            beta: 5.0,
-            relative: true,
-        }
+        Transform::EXP
     }
+}
+
+impl Transform {
+    /// The exponential with its defaults: `exp(β (R − max R) / spread)`,
+    /// β = [`DEFAULT_BETA`], relative ([`DEFAULT_RELATIVE_BETA`]).
+    pub const EXP: Transform = Transform::Exp {
+        beta: DEFAULT_BETA,
+        relative: DEFAULT_RELATIVE_BETA,
+    };
+    /// The power with its default exponent [`DEFAULT_POWER`].
+    pub const POWER: Transform = Transform::Power { p: DEFAULT_POWER };
 }
 
 impl Transform {
@@ -102,6 +110,14 @@ impl Transform {
 /// local noise scale: β = 10 gives a few more alternatives on the 2D problem,
 /// β = 20 much less spread across runs on the 1D one (see the README).
 pub const DEFAULT_BETA: f64 = 20.0;
+
+/// Whether β of [`Transform::Exp`] is relative to the reward spread by
+/// default: yes, which makes the default weighting scale-free.
+pub const DEFAULT_RELATIVE_BETA: bool = true;
+
+/// The default exponent p of [`Transform::Power`]: the paper's `(1 + R)²`
+/// (section 6).
+pub const DEFAULT_POWER: f64 = 2.0;
 
 // Exponents above this rebase the exponential's reference (e^64 leaves room
 // for 2^900 particles before the prefix sums could overflow).
@@ -273,11 +289,13 @@ impl Weighting {
 
     /// Whether `r` lies within the observed [min, max]: true of every reward
     /// the weights were computed from; used after decoding.
+    #[cfg(feature = "serde")]
     pub(crate) fn covers(&self, r: f64) -> bool {
         self.count > 0 && self.min <= r && r <= self.max
     }
 
     /// Whether the references are usable; used after decoding.
+    #[cfg(feature = "serde")]
     pub(crate) fn is_consistent(&self) -> bool {
         // β and the reference spread may be +inf in a valid state (a relative β
         // over a subnormal spread; the spread of ±1e308), never NaN or < 0.

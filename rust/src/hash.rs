@@ -1,0 +1,34 @@
+//! FNV-1a, the one hash of the crate: niche cells, the θ of open asks and
+//! the checkpoint checksum. Fast, portable and stable across builds, so a
+//! checkpoint's keys mean the same everywhere; none of its uses is exposed
+//! to an adversary that could aim at collisions (a collision only merges
+//! two cells or two open asks).
+
+const OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+const PRIME: u64 = 0x0000_0100_0000_01b3;
+
+/// FNV-1a over a sequence of words, one xor-and-multiply per word.
+#[inline]
+pub(crate) fn fnv1a(words: impl IntoIterator<Item = u64>) -> u64 {
+    words
+        .into_iter()
+        .fold(OFFSET, |h, w| (h ^ w).wrapping_mul(PRIME))
+}
+
+/// FNV-1a over bytes, the standard 64-bit form.
+#[cfg(feature = "serde")]
+pub(crate) fn fnv1a_bytes(bytes: &[u8]) -> u64 {
+    fnv1a(bytes.iter().map(|&b| b as u64))
+}
+
+#[cfg(test)]
+mod tests {
+    #[cfg(feature = "serde")]
+    #[test]
+    fn bytes_match_the_published_test_vectors() {
+        // From the FNV reference (Fowler, Noll, Vo): "" and "a".
+        assert_eq!(super::fnv1a_bytes(b""), 0xcbf2_9ce4_8422_2325);
+        assert_eq!(super::fnv1a_bytes(b"a"), 0xaf63_dc4c_8601_ec8c);
+        assert_eq!(super::fnv1a_bytes(b"foobar"), 0x8594_4171_f739_67e8);
+    }
+}

@@ -1,0 +1,144 @@
+//! Algorithm 1, lines 4–20: the next trial's θ_n, by exploration or by
+//! particle-filter sampling.
+
+use alloc::vec::Vec;
+use rand::RngExt;
+
+use super::{check_len, Rlpf};
+use crate::error::{Error, Result};
+use crate::schedule::{check_probability, Schedule};
+use crate::Variant;
+
+impl Rlpf {
+    /// Lines 4–20 for the next trial: writes θ_n into `theta` (length d).
+    /// No allocation. Errors only on a wrong length, or with the
+    /// `External` schedule, which needs [`Rlpf::ask_into_with`].
+    pub fn ask_into(&mut self, theta: &mut [f64]) -> Result<()> {
+        self.builtin_schedule("ask_into_with")?;
+        check_len("theta", theta.len(), self.dim())?;
+        let p = self
+            .config
+            .schedule
+            .p_explore(self.trials + 1, self.config.initial_length());
+        self.step(theta, p);
+        Ok(())
+    }
+
+    /// As [`Rlpf::ask_into`], with P_explore(n) given by the caller.
+    pub fn ask_into_with(&mut self, theta: &mut [f64], p_explore: f64) -> Result<()> {
+        check_probability("p_explore", p_explore)?;
+        check_len("theta", theta.len(), self.dim())?;
+        self.step(theta, p_explore);
+        Ok(())
+    }
+
+    /// `m` asks at once into `thetas` (length m·d, row-major): the trial
+    /// counter advances per draw. Under SIR the parents of the exploiting
+    /// draws come from the resampling scheme (low variance); under SIS each
+    /// is an independent inversion, exactly as `m` single asks.
+    pub fn ask_batch_into(&mut self, thetas: &mut [f64], m: usize) -> Result<()> {
+        self.builtin_schedule("ask_batch_into_with")?;
+        let (l, schedule) = (self.config.initial_length(), self.config.schedule);
+        let first = self.trials + 1;
+        self.batch(thetas, m, |j| schedule.p_explore(first + j as u64, l))
+    }
+
+    /// As [`Rlpf::ask_batch_into`], with P_explore of each draw given (length m).
+    pub fn ask_batch_into_with(&mut self, thetas: &mut [f64], p_explore: &[f64]) -> Result<()> {
+        p_explore
+            .iter()
+            .try_for_each(|&p| check_probability("p_explore", p))?;
+        self.batch(thetas, p_explore.len(), |j| p_explore[j])
+    }
+
+    fn builtin_schedule(&self, needs: &'static str) -> Result<()> {
+        if self.config.schedule == Schedule::External {
+            Err(Error::Unsupported {
+                what: "ask with an external schedule",
+                needs,
+            })
+        } else {
+            Ok(())
+        }
+    }
+
+    /// One draw of lines 4–20.
+    fn step(&mut self, theta: &mut [f64], p_explore: f64) {
+        self.trials += 1;
+        if self.decide(p_explore) {
+            self.explore(theta);
+        } else {
+            // Lines 14–17: k = ⌈h⁻¹(z)⌉.
+            let k = self.cdf.invert(self.rng.random());
+            self.exploit(theta, k);
+        }
+    }
+
+    /// Lines 4–5: v ~ U(0,1); explore if v < P_explore(n), or when there is
+    /// nothing to exploit.
+    fn decide(&mut self, p_explore: f64) -> bool {
+        let v: f64 = self.rng.random();
+        self.particles.is_empty() || v < p_explore
+    }
+
+    /// Line 7: θ_n ~ U(Θ).
+    fn explore(&mut self, theta: &mut [f64]) {
+        self.config.bounds.sample_uniform(&mut self.rng, theta);
+    }
+
+    /// Lines 18–19: θ_n = θ_k + ε_n, ε_n scaled by the own scale of the tip
+    /// of particle k's lineage with the local noise scale.
+    fn exploit(&mut self, theta: &mut [f64], k: usize) {
+        let (k, scale) = match &mut self.local {
+            Some(local) => {
+                let tip = local.tip(k);
+                (tip, local.scale(tip))
+            }
+            None => (k, 1.0),
+        };
+        self.noise.perturb(
+            &mut self.rng,
+            self.particles.theta(k),
+            theta,
+            self.trials,
+            self.config.initial_length(),
+            scale,
+            &self.config.bounds,
+            self.config.boundary,
+        );
+        if let Some(local) = &mut self.local {
+            local.asked(theta, k);
+        }
+    }
+
+    fn batch(&mut self, thetas: &mut [f64], m: usize, p: impl Fn(usize) -> f64) -> Result<()> {
+        let d = self.dim();
+        check_len("thetas", thetas.len(), m.saturating_mul(d))?;
+        let resampling = match self.config.variant {
+            Variant::Sir { resampling, .. } if !self.particles.is_empty() => resampling,
+            _ => {
+                for (j, row) in thetas.chunks_exact_mut(d).enumerate() {
+                    self.step(row, p(j));
+                }
+                return Ok(());
+            }
+        };
+        // SIR: decide every draw first, then take all exploiting parents from the scheme.
+        let explore: Vec<bool> = (0..m).map(|j| self.decide(p(j))).collect();
+        let exploit = explore.iter().filter(|&&e| !e).count();
+        let mut parents = core::mem::take(&mut self.scratch.indices);
+        parents.clear();
+        resampling.draw(&self.cdf, exploit, &mut self.rng, &mut parents);
+        let mut next = parents.iter().copied();
+        for (row, &e) in thetas.chunks_exact_mut(d).zip(&explore) {
+            self.trials += 1;
+            // The scheme drew exactly one parent per exploiting draw.
+            match if e { None } else { next.next() } {
+                Some(k) => self.exploit(row, k),
+                None => self.explore(row),
+            }
+        }
+        self.scratch.indices = parents;
+        Ok(())
+    }
+}

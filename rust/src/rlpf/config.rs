@@ -1,0 +1,429 @@
+//! The options of Algorithm 1 and their defaults.
+//!
+//! Every default of the crate is a constant or a `Default` impl, here or in
+//! the module of its concept, and each setter links it rather than restating
+//! it: [`DEFAULT_EXPLORE_PER_DIM`], [`DEFAULT_FLOOR`], [`DEFAULT_EPS0_FRACTION`],
+//! [`DEFAULT_DECAY`], [`DEFAULT_LOCAL_DECAY`], [`DEFAULT_BETA`],
+//! [`DEFAULT_RELATIVE_BETA`], [`DEFAULT_POWER`], [`DEFAULT_ESS_THRESHOLD`], [`DEFAULT_SHARING`] and the
+//! `Default` impls of [`Schedule`], [`NoiseKind`], [`NoiseScale`],
+//! [`Transform`], [`Boundary`], [`Variant`] and [`Resampling`]. The Python
+//! binding exports the same values and lets the crate decide every default.
+
+use alloc::vec::Vec;
+
+use crate::bounds::Bounds;
+use crate::error::{Error, Result};
+use crate::local_scale::NoiseScale;
+use crate::noise::{Boundary, Noise, NoiseKind};
+use crate::resample::Resampling;
+#[allow(unused_imports)] // linked from the docs
+use crate::schedule::{Schedule, DEFAULT_FLOOR};
+#[allow(unused_imports)] // linked from the docs
+use crate::transform::{Transform, DEFAULT_BETA, DEFAULT_POWER, DEFAULT_RELATIVE_BETA};
+
+/// The default L per dimension: the initial exploration phase is 10·d trials.
+pub const DEFAULT_EXPLORE_PER_DIM: u64 = 10;
+/// The default fraction of each dimension's width used for ε0.
+pub const DEFAULT_EPS0_FRACTION: f64 = 0.05;
+/// The default noise decay λ with the paper's global noise scale.
+pub const DEFAULT_DECAY: f64 = 0.999;
+/// The default noise decay λ with the local noise scale: none, the local
+/// scale refines each mode by itself.
+pub const DEFAULT_LOCAL_DECAY: f64 = 1.0;
+/// The default ESS threshold of the SIR variant: resample when ESS < n/2.
+pub const DEFAULT_ESS_THRESHOLD: f64 = 0.5;
+/// Sharing is on by default ([`crate::niche`]).
+pub const DEFAULT_SHARING: bool = true;
+
+/// SIS (the paper's algorithm) or SIR (with a resampling step).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum Variant {
+    /// Sequential importance sampling: every told particle stays in the set.
+    #[default]
+    Sis,
+    /// Sequential importance resampling: when the effective sample size
+    /// falls below `ess_threshold`·n, or the set reaches the capacity, the set
+    /// is resampled with `resampling`, and the parents of a batch ask come
+    /// from the same scheme.
+    Sir {
+        /// The scheme of resampling and of batch parents.
+        resampling: Resampling,
+        /// Resample when ESS < ess_threshold·n.
+        ess_threshold: f64,
+    },
+}
+
+impl Variant {
+    /// SIR with `resampling` and [`DEFAULT_ESS_THRESHOLD`].
+    pub fn sir(resampling: Resampling) -> Self {
+        Variant::Sir {
+            resampling,
+            ess_threshold: DEFAULT_ESS_THRESHOLD,
+        }
+    }
+}
+
+/// Options of Algorithm 1, built from the bounds; validated by
+/// [`Rlpf::new`](crate::Rlpf::new).
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Config {
+    pub(crate) bounds: Bounds,
+    pub(crate) seed: u64,
+    pub(crate) n_explore: Option<u64>,
+    pub(crate) schedule: Schedule,
+    pub(crate) noise_kind: NoiseKind,
+    pub(crate) eps0: Option<Vec<f64>>,
+    pub(crate) decay: Option<f64>,
+    pub(crate) noise_scale: NoiseScale,
+    pub(crate) sharing: bool,
+    pub(crate) transform: Transform,
+    pub(crate) boundary: Boundary,
+    pub(crate) variant: Variant,
+    pub(crate) capacity: Option<usize>,
+    pub(crate) maximize: bool,
+}
+
+impl Config {
+    /// Defaults for the box Θ given as `[(low, high), ...]`; see each setter.
+    pub fn new(bounds: &[(f64, f64)]) -> Result<Self> {
+        Ok(Self::from_bounds(Bounds::new(bounds)?))
+    }
+
+    /// Defaults for a validated box.
+    pub fn from_bounds(bounds: Bounds) -> Self {
+        Config {
+            bounds,
+            seed: 0,
+            n_explore: None,
+            schedule: Schedule::default(),
+            noise_kind: NoiseKind::default(),
+            eps0: None,
+            decay: None,
+            noise_scale: NoiseScale::default(),
+            sharing: DEFAULT_SHARING,
+            transform: Transform::default(),
+            boundary: Boundary::default(),
+            variant: Variant::default(),
+            capacity: None,
+            maximize: true,
+        }
+    }
+
+    /// Seed of the generator (default 0).
+    pub fn seed(mut self, seed: u64) -> Self {
+        self.seed = seed;
+        self
+    }
+
+    /// L, the length of the initial exploration phase (default
+    /// [`DEFAULT_EXPLORE_PER_DIM`]·d).
+    pub fn n_explore(mut self, l: u64) -> Self {
+        self.n_explore = Some(l);
+        self
+    }
+
+    /// P_explore(n) (default [`Schedule::default`]: the initial phase, then
+    /// [`DEFAULT_FLOOR`]).
+    pub fn schedule(mut self, s: Schedule) -> Self {
+        self.schedule = s;
+        self
+    }
+
+    /// Gaussian or uniform noise (default [`NoiseKind::default`]).
+    pub fn noise(mut self, kind: NoiseKind) -> Self {
+        self.noise_kind = kind;
+        self
+    }
+
+    /// ε0, the same in every dimension (default [`DEFAULT_EPS0_FRACTION`] of
+    /// each dimension's width).
+    pub fn eps0(mut self, eps0: f64) -> Self {
+        self.eps0 = Some(alloc::vec![eps0; self.bounds.dim()]);
+        self
+    }
+
+    /// ε0 per dimension.
+    pub fn eps0_per_dim(mut self, eps0: &[f64]) -> Self {
+        self.eps0 = Some(eps0.to_vec());
+        self
+    }
+
+    /// λ, the noise decay per trial (default [`DEFAULT_LOCAL_DECAY`] with the
+    /// local noise scale, [`DEFAULT_DECAY`] with the global one).
+    pub fn decay(mut self, decay: f64) -> Self {
+        self.decay = Some(decay);
+        self
+    }
+
+    /// A local scale per particle on top of the paper's ε_n, or the paper's
+    /// global schedule alone ([`crate::local_scale`]; default
+    /// [`NoiseScale::default`]).
+    pub fn noise_scale(mut self, s: NoiseScale) -> Self {
+        self.noise_scale = s;
+        self
+    }
+
+    /// Divide each weight by the crowding of its cell of width ε0 when it is
+    /// told ([`crate::niche`]; default [`DEFAULT_SHARING`]). Not with the
+    /// shift or the external transform.
+    pub fn sharing(mut self, on: bool) -> Self {
+        self.sharing = on;
+        self
+    }
+
+    /// g (default [`Transform::default`]).
+    pub fn transform(mut self, t: Transform) -> Self {
+        self.transform = t;
+        self
+    }
+
+    /// Boundary handling (default [`Boundary::default`]).
+    pub fn boundary(mut self, b: Boundary) -> Self {
+        self.boundary = b;
+        self
+    }
+
+    /// SIS or SIR (default [`Variant::default`]).
+    pub fn variant(mut self, v: Variant) -> Self {
+        self.variant = v;
+        self
+    }
+
+    /// The most particles the set may hold (SIR only; default none): on
+    /// reaching it the set is resampled down to half of it, which bounds
+    /// memory.
+    pub fn capacity(mut self, c: usize) -> Self {
+        self.capacity = Some(c);
+        self
+    }
+
+    /// Minimise costs instead of maximising rewards (default: maximise):
+    /// values are negated inside and reported in the caller's sense.
+    pub fn minimize(mut self) -> Self {
+        self.maximize = false;
+        self
+    }
+
+    /// The box Θ.
+    pub fn bounds(&self) -> &Bounds {
+        &self.bounds
+    }
+
+    /// The seed.
+    pub fn seed_value(&self) -> u64 {
+        self.seed
+    }
+
+    /// The noise distribution.
+    pub fn noise_kind(&self) -> NoiseKind {
+        self.noise_kind
+    }
+
+    /// The boundary handling.
+    pub fn boundary_kind(&self) -> Boundary {
+        self.boundary
+    }
+
+    /// L in use.
+    pub fn initial_length(&self) -> u64 {
+        self.n_explore
+            .unwrap_or(DEFAULT_EXPLORE_PER_DIM * self.bounds.dim() as u64)
+    }
+
+    /// Whether rewards are maximised.
+    pub fn maximizes(&self) -> bool {
+        self.maximize
+    }
+
+    /// The transform g.
+    pub fn transform_kind(&self) -> Transform {
+        self.transform
+    }
+
+    /// The schedule.
+    pub fn schedule_kind(&self) -> Schedule {
+        self.schedule
+    }
+
+    /// The variant.
+    pub fn variant_kind(&self) -> Variant {
+        self.variant
+    }
+
+    /// Whether this is the SIR variant.
+    pub fn is_sir(&self) -> bool {
+        matches!(self.variant, Variant::Sir { .. })
+    }
+
+    /// Whether weights are shared within niches.
+    pub fn shares(&self) -> bool {
+        // The shift adds its offset to every stored value, which may be
+        // negative: only transforms without an offset can be divided.
+        self.sharing && !matches!(self.transform, Transform::External | Transform::Shift)
+    }
+
+    /// The noise scale.
+    pub fn noise_scale_kind(&self) -> NoiseScale {
+        self.noise_scale
+    }
+
+    /// The capacity, if any.
+    pub fn capacity_limit(&self) -> Option<usize> {
+        self.capacity
+    }
+
+    pub(crate) fn build_noise(&self) -> Result<Noise> {
+        let d = self.bounds.dim();
+        let eps0 = match &self.eps0 {
+            Some(e) if e.len() != d => {
+                return Err(Error::Length {
+                    what: "eps0",
+                    expected: d,
+                    got: e.len(),
+                })
+            }
+            Some(e) => e.clone(),
+            None => (0..d)
+                .map(|j| DEFAULT_EPS0_FRACTION * self.bounds.width(j))
+                .collect(),
+        };
+        let decay = self.decay.unwrap_or(match self.noise_scale {
+            NoiseScale::Global => DEFAULT_DECAY,
+            NoiseScale::Local => DEFAULT_LOCAL_DECAY,
+        });
+        Noise::new(self.noise_kind, eps0, decay)
+    }
+
+    pub(crate) fn validate(&self) -> Result<()> {
+        self.schedule.validate()?;
+        self.transform.validate()?;
+        if let Variant::Sir { ess_threshold, .. } = self.variant {
+            if !(ess_threshold > 0.0 && ess_threshold <= 1.0) {
+                return Err(Error::InvalidOption {
+                    name: "ess_threshold",
+                    value: ess_threshold,
+                    expected: "in (0, 1]",
+                });
+            }
+        }
+        match (self.capacity, self.variant) {
+            (Some(c), _) if c < 2 => Err(Error::InvalidOption {
+                name: "capacity",
+                value: c as f64,
+                expected: "at least 2",
+            }),
+            (Some(c), Variant::Sis) => Err(Error::InvalidOption {
+                name: "capacity",
+                value: c as f64,
+                expected: "unset with variant sis (a capacity needs variant sir)",
+            }),
+            _ => Ok(()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every default, field by field: a new field fails to compile here
+    /// until its default is asserted.
+    #[test]
+    fn every_default() {
+        let Config {
+            bounds,
+            seed,
+            n_explore,
+            schedule,
+            noise_kind,
+            eps0,
+            decay,
+            noise_scale,
+            sharing,
+            transform,
+            boundary,
+            variant,
+            capacity,
+            maximize,
+        } = Config::new(&[(0.0, 2.0), (-1.0, 1.0), (0.0, 10.0)]).unwrap();
+        assert_eq!(bounds.dim(), 3);
+        assert_eq!(seed, 0);
+        assert_eq!(n_explore, None);
+        assert_eq!(
+            schedule,
+            Schedule::Initial {
+                floor: DEFAULT_FLOOR
+            }
+        );
+        assert_eq!(DEFAULT_FLOOR, 0.02);
+        assert_eq!(noise_kind, NoiseKind::Gaussian);
+        assert_eq!(eps0, None);
+        assert_eq!(decay, None);
+        assert_eq!(noise_scale, NoiseScale::Local);
+        assert_eq!(sharing, DEFAULT_SHARING);
+        assert!(DEFAULT_SHARING);
+        assert_eq!(
+            transform,
+            Transform::Exp {
+                beta: DEFAULT_BETA,
+                relative: true
+            }
+        );
+        assert_eq!(transform, Transform::EXP);
+        assert_eq!(DEFAULT_BETA, 20.0);
+        assert!(DEFAULT_RELATIVE_BETA);
+        assert_eq!(Transform::POWER, Transform::Power { p: DEFAULT_POWER });
+        assert_eq!(DEFAULT_POWER, 2.0);
+        assert_eq!(boundary, Boundary::Reflect);
+        assert_eq!(variant, Variant::Sis);
+        assert_eq!(
+            Variant::sir(Resampling::default()),
+            Variant::Sir {
+                resampling: Resampling::Systematic,
+                ess_threshold: 0.5
+            }
+        );
+        assert_eq!(DEFAULT_ESS_THRESHOLD, 0.5);
+        assert_eq!(capacity, None);
+        assert!(maximize);
+    }
+
+    #[test]
+    fn resolved_defaults() {
+        let cfg = Config::new(&[(0.0, 2.0), (-1.0, 1.0), (0.0, 10.0)]).unwrap();
+        assert_eq!(cfg.initial_length(), 3 * DEFAULT_EXPLORE_PER_DIM);
+        assert_eq!(DEFAULT_EXPLORE_PER_DIM, 10);
+        let noise = cfg.build_noise().unwrap();
+        assert_eq!(noise.eps0(), &[0.1, 0.1, 0.5]);
+        assert_eq!(DEFAULT_EPS0_FRACTION, 0.05);
+        assert_eq!(noise.decay(), DEFAULT_LOCAL_DECAY);
+        assert_eq!(DEFAULT_LOCAL_DECAY, 1.0);
+        let global = cfg.noise_scale(NoiseScale::Global).build_noise().unwrap();
+        assert_eq!(global.decay(), DEFAULT_DECAY);
+        assert_eq!(DEFAULT_DECAY, 0.999);
+    }
+
+    #[test]
+    fn invalid_combinations() {
+        let cfg = || Config::new(&[(0.0, 1.0)]).unwrap();
+        assert!(cfg().capacity(8).validate().is_err());
+        assert!(cfg()
+            .variant(Variant::sir(Resampling::Residual))
+            .capacity(1)
+            .validate()
+            .is_err());
+        assert!(cfg()
+            .variant(Variant::sir(Resampling::Residual))
+            .capacity(2)
+            .validate()
+            .is_ok());
+        let bad = Variant::Sir {
+            resampling: Resampling::Systematic,
+            ess_threshold: 0.0,
+        };
+        assert!(cfg().variant(bad).validate().is_err());
+        assert!(cfg().eps0_per_dim(&[0.1, 0.1]).build_noise().is_err());
+    }
+}
