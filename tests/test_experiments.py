@@ -12,7 +12,18 @@ from typing import Any
 import numpy as np
 import pytest
 
-from rlpf.experiments import common, figure1, figure2, figure3, figure4, report, sensitivity
+import rlpf
+from rlpf.experiments import (
+    alternatives,
+    figure1,
+    figure2,
+    figure3,
+    figure4,
+    report,
+    sensitivity,
+    stats,
+    trials,
+)
 from rlpf.problems import PAPER_1D_BOUNDS, PAPER_1D_WIDE_BOUNDS, PAPER_2D_BOUNDS
 
 BOX = np.asarray(PAPER_2D_BOUNDS)
@@ -22,16 +33,16 @@ BOX = np.asarray(PAPER_2D_BOUNDS)
 
 def test_tiles_are_a_uniform_100_by_100_grid() -> None:
     pts = np.array([[-50.0, -50.0], [-49.0, -50.0], [-49.01, -50.0], [50.0, 50.0], [0.0, 0.0]])
-    np.testing.assert_array_equal(common.tile_index(pts, BOX), [0, 100, 0, 9999, 5050])
-    counts = common.tile_counts(pts, BOX)
+    np.testing.assert_array_equal(alternatives.tile_index(pts, BOX), [0, 100, 0, 9999, 5050])
+    counts = alternatives.tile_counts(pts, BOX)
     assert counts.shape == (100, 100) and counts.sum() == 5 and counts[0, 0] == 2
 
 
 def test_alternatives_count_tiles_and_tiles_above_threshold() -> None:
     thetas = np.array([[-25.0, 0.0], [-24.9, 0.1], [-24.9, 5.5], [0.0, 0.0], [30.0, 0.0]])
     rewards = np.array([1000.0, 999.99, 949.0, 375.0, 975.0])
-    assert common.alternatives(thetas, rewards, BOX) == (4, 2)
-    every, above = common.alternatives_curve(thetas, rewards, BOX)
+    assert alternatives.alternatives(thetas, rewards, BOX) == (4, 2)
+    every, above = alternatives.alternatives_curve(thetas, rewards, BOX)
     np.testing.assert_array_equal(every, [1, 1, 2, 3, 4])
     np.testing.assert_array_equal(above, [1, 1, 1, 1, 2])
 
@@ -40,36 +51,37 @@ def test_alternatives_curve_ends_at_the_count() -> None:
     rng = np.random.default_rng(0)
     thetas = rng.uniform(-50, 50, (3000, 2))
     rewards = 1000.0 - np.minimum(np.abs(thetas[:, 0] + 25), np.abs(thetas[:, 0] - 25)) ** 2
-    every, above = common.alternatives_curve(thetas, rewards, BOX)
-    assert (every[-1], above[-1]) == common.alternatives(thetas, rewards, BOX)
+    every, above = alternatives.alternatives_curve(thetas, rewards, BOX)
+    assert (every[-1], above[-1]) == alternatives.alternatives(thetas, rewards, BOX)
     assert np.all(np.diff(every) >= 0) and np.all(np.diff(above) >= 0)
 
 
 def test_expected_uniform_alternatives() -> None:
     """1 − (1 − p)^N summed over tiles: 10⁴(1 − e^−0.2) ≈ 1813 and ≈ 513 above threshold."""
-    every, above = common.expected_uniform_alternatives()
+    every, above = alternatives.expected_uniform_alternatives()
     assert every == pytest.approx(1812.77, abs=0.01)
     assert above == pytest.approx(513.2, abs=0.1)
 
 
 def test_stat_is_mean_and_sample_std() -> None:
-    s = common.stat([1.0, 2.0, 3.0, 6.0])
+    s = stats.stat([1.0, 2.0, 3.0, 6.0])
     assert s.mean == 3.0 and s.std == pytest.approx(np.std([1, 2, 3, 6], ddof=1)) and s.n == 4
-    assert common.stat([5.0]).std == 0.0
+    assert stats.stat([5.0]).std == 0.0
     assert s.format(1) == "3.0 ± 2.2"
 
 
-def test_library_defaults_are_read_from_the_documentation() -> None:
-    defaults = common.library_defaults()
+def test_library_defaults_are_the_core_export() -> None:
+    defaults = trials.library_defaults()
+    assert defaults == rlpf.DEFAULTS
     for name in ("eps0", "decay", "transform", "p_explore", "n_explore"):
-        assert defaults[name].startswith(f"``{name}=")
-    floor = common.p_explore_floor()
-    assert floor is None or 0.0 <= floor <= 1.0
+        assert name in defaults
+    assert trials.p_explore_floor() == rlpf.DEFAULTS["p_explore"]
+    assert 0.0 <= trials.p_explore_floor() <= 1.0
 
 
 def test_make_method_rejects_unknown_names() -> None:
     with pytest.raises(ValueError, match="cmaes"):
-        common.make_method("cmaes", BOX, 0)
+        trials.make_method("cmaes", BOX, 0)
 
 
 # ------------------------------------------------------------------ Figure 1
@@ -128,7 +140,7 @@ def test_figure4_records_initial_policies_and_exploration() -> None:
 
 def test_grs_reference_row_matches_its_expectation() -> None:
     result = figure3.run_grs(seeds=5)
-    every, above = common.expected_uniform_alternatives()
+    every, above = alternatives.expected_uniform_alternatives()
     assert abs(result.final_all.mean - every) < 30
     assert abs(result.final_above.mean - above) < 30
 

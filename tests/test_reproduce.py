@@ -47,7 +47,7 @@ def test_markdown_has_the_table_the_open_choices_and_the_sweep(quick_run: tuple[
         assert f"| {experiment}" in md
     assert "| Figure 4, PoWER" in md and "| GRS on eq. (2)" in md
     assert "## Choices the paper leaves open" in md
-    for topic in ("1-D domain", "2-D bounds", "ε0, λ, g and P_explore", "``eps0=", "``decay="):
+    for topic in ("1-D domain", "2-D bounds", "ε0, λ, g and P_explore", "`eps0=", "`decay="):
         assert topic in md
     assert "## Sensitivity" in md and "| defaults |" in md and "| PoWER σ0 |" in md
     for name in FIGURES:

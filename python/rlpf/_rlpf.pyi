@@ -9,6 +9,9 @@ import numpy.typing as npt
 
 __version__: str
 FORMAT_VERSION: int
+DEFAULTS: dict[str, object]
+
+class CheckpointError(ValueError): ...
 
 _Schedule = (
     float
@@ -41,10 +44,10 @@ class RLPF:
         *,
         seed: int | None = None,
         n_explore: int | None = None,
-        p_explore: _Schedule | None = None,
+        p_explore: _Schedule = 0.02,
         eps0: npt.ArrayLike | None = None,
         decay: float | None = None,
-        transform: _Transform | None = None,
+        transform: _Transform = "exp",
         beta: float = 20.0,
         relative_beta: bool = True,
         power: float = 2.0,
@@ -87,10 +90,17 @@ class RLPF:
     @property
     def resamplings(self) -> int: ...
     @property
+    def p_explore(self) -> _Schedule: ...
+    @property
+    def transform(self) -> _Transform: ...
+    @property
     def scales(self) -> npt.NDArray[np.float64]: ...
     def modes(
         self, *, min_reward: float | str | None = None, radius: float | None = None
     ) -> list[Mode]: ...
+    def copy(self) -> RLPF: ...
+    def __copy__(self) -> RLPF: ...
+    def __deepcopy__(self, memo: object) -> RLPF: ...
     def to_bytes(self) -> bytes: ...
     @classmethod
     def from_bytes(

@@ -34,11 +34,12 @@ from __future__ import annotations
 
 import bisect
 import math
-import operator
 from typing import SupportsIndex
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from ._checks import integer
 
 __all__ = ["GRS", "PoWER"]
 
@@ -63,23 +64,11 @@ def _as_bounds(bounds: ArrayLike) -> Array:
     return arr
 
 
-def _as_index(value: object, name: str, minimum: int) -> int:
-    """``value`` as an int >= ``minimum`` (bools and floats rejected), else ValueError."""
-    if isinstance(value, SupportsIndex) and not isinstance(value, bool):
-        try:
-            number = operator.index(value)
-        except TypeError:
-            number = None
-        if number is not None and number >= minimum:
-            return number
-    raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-
-
 def _as_seed(seed: object) -> int:
     if seed is None:
         # Like rlpf.RLPF: None draws a seed from the OS; opt.seed reads it back.
         return int(np.random.SeedSequence().entropy % (1 << 64))  # type: ignore[operator]
-    return _as_index(seed, "seed", 0)
+    return integer(seed, "seed", 0)
 
 
 def _as_positive(value: object, name: str) -> float:
@@ -144,7 +133,7 @@ class _Baseline:
         if n is None:
             self._trials += 1
             return self._draw(1)[0]
-        count = _as_index(n, "n", 1)
+        count = integer(n, "n", 1)
         self._trials += count
         return self._draw(count)
 
@@ -413,8 +402,8 @@ class PoWER(_Baseline):
         width = self._high - self._low
         self._sigma0 = 0.1 * width if sigma0 is None else _as_scale(sigma0, self.dim, "sigma0")
         self._var0 = self._sigma0**2
-        self._n_best = _as_index(n_best, "n_best", 1)
-        self._n_best_variance = _as_index(n_best_variance, "n_best_variance", 1)
+        self._n_best = integer(n_best, "n_best", 1)
+        self._n_best_variance = integer(n_best_variance, "n_best_variance", 1)
         try:
             clip_low, clip_high = variance_clip
         except (TypeError, ValueError):
@@ -434,7 +423,7 @@ class PoWER(_Baseline):
         self._per_restart = (
             None
             if trials_per_restart is None
-            else _as_index(trials_per_restart, "trials_per_restart", 1)
+            else integer(trials_per_restart, "trials_per_restart", 1)
         )
         first: Array | None = None
         if initial_policy is not None:

@@ -53,13 +53,14 @@ import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, SupportsIndex, Union, cast
+from enum import Enum
+from typing import TYPE_CHECKING, Any, SupportsIndex, Union
 
 import numpy as np
 from numpy.typing import NDArray
 from tqdm.auto import tqdm
 
-from .optimize import _positive_int
+from ._checks import positive_int
 
 if TYPE_CHECKING:
     from ._rlpf import RLPF
@@ -136,8 +137,8 @@ class _Journal:
 
     def __init__(self, opt: RLPF, path: _Path) -> None:
         # The callables a state with a callable P_explore or transform must be loaded with.
-        args = cast("tuple[Any, ...]", opt.__reduce__())[1]
-        self.p_explore, self.transform = args[1], args[2]
+        self.p_explore = opt.p_explore if callable(opt.p_explore) else None
+        self.transform = opt.transform if callable(opt.transform) else None
         self.path = path
         self.rebase(opt)
 
@@ -166,25 +167,20 @@ class _Journal:
         return opt
 
 
-def _copy(opt: RLPF) -> RLPF:
-    ctor, args = cast("tuple[Any, ...]", opt.__reduce__())[:2]
-    copied: RLPF = ctor(*args)
-    return copied
-
-
 def _worst_reward(opt: RLPF) -> float | None:
     """The worst reward in the particle set in the caller's sense, or None if it is empty."""
     rewards = opt.rewards
-    best = opt.best
-    if len(rewards) == 0 or best is None:
+    if len(rewards) == 0:
         return None
-    low, high = float(rewards.min()), float(rewards.max())
-    # best is the best ever told: >= every reward when maximising, <= when minimising.
-    if best[1] > low:
-        return low
-    if best[1] < high:
-        return high
-    return low
+    return float(rewards.min() if opt.maximize else rewards.max())
+
+
+class _Phase(Enum):
+    """Where the loop is, for the exit checkpoint."""
+
+    CLEAN = "no ask outstanding"
+    ASKED = "an ask may be outstanding"
+    TELLING = "the pending trial may have been told"
 
 
 def run(
@@ -255,8 +251,8 @@ def run(
         raise TypeError(f"opt must be an rlpf.RLPF, got {opt!r}")
     if not callable(trial):
         raise TypeError(f"trial must be callable, got {trial!r}")
-    total = _positive_int(n_trials, "n_trials")
-    period = _positive_int(every, "every")
+    total = positive_int(n_trials, "n_trials")
+    period = positive_int(every, "every")
     if on_error not in _ON_ERROR:
         raise ValueError(f"on_error must be 'raise', 'skip' or 'worst', got {on_error!r}")
     if max_errors is None:
@@ -274,121 +270,150 @@ def run(
     if callback is not None and not callable(callback):
         raise TypeError(f"callback must be callable, got {callback!r}")
     counts = stats if stats is not None else RunStats()
-
-    journal: _Journal | None = None
-    # Where the loop is, for the exit checkpoint: "clean" (no ask outstanding),
-    # "asked" (an ask may be outstanding), "telling" (`pending` may be told).
-    phase = "clean"
-    pending: tuple[NDArray[np.float64], float | None] | None = None
-    completed = told_here = 0
-
-    def write_checkpoint(state: RLPF) -> None:
-        assert checkpoint is not None
-        state.save(checkpoint)
-        counts.checkpoints += 1
-
-    def exact_state() -> RLPF:
-        """The state after the last completed trial (module docs, "The checkpoint")."""
-        if phase == "clean" or journal is None:
-            return opt
-        before = journal.replay()
-        if phase == "telling" and not (journal.entries and journal.entries[-1] is pending):
-            # The tell may or may not have gone through: compare with "asked, not told".
-            probe = _copy(before)
-            probe.ask()
-            if probe.to_bytes() != opt.to_bytes():
-                return opt  # told: opt is right after it
-        return before
-
-    bar = tqdm(total=total, disable=not progress, desc="rlpf", unit="trial")
-    try:
-        if checkpoint is not None:
-            write_checkpoint(opt)  # the base the exit checkpoint is rebuilt from
-            journal = _Journal(opt, checkpoint)
-        while told_here < total:
-            phase = "asked"
-            theta = opt.ask()
-            failure: str | None = None
-            reward = math.nan
-            try:
-                value = trial(theta.copy())
-            except Exception as exc:
-                if on_error == "raise":
-                    raise
-                counts.errors += 1
-                failure = repr(exc)
-            else:
-                try:
-                    reward = float(value)
-                except (TypeError, ValueError):
-                    raise TypeError(f"trial must return a real number, got {value!r}") from None
-                if not math.isfinite(reward):
-                    if on_error == "raise":
-                        raise ValueError(
-                            f"trial returned a non-finite reward {reward!r} for theta {theta!r}"
-                        )
-                    counts.non_finite += 1
-                    failure = f"non-finite reward {reward!r}"
-
-            status = "told"
-            told: float | None = reward
-            if failure is not None:
-                counts.last_error = failure
-                if counts.failed > error_limit:
-                    raise RuntimeError(
-                        f"max_errors: more than {error_limit} trials failed; the last: {failure}"
-                    )
-                told = _worst_reward(opt) if on_error == "worst" else None
-                status = "skipped" if told is None else "worst"
-
-            if told is None:
-                if journal is not None:
-                    journal.entries.append((theta, None))
-                phase = "clean"
-                counts.skipped += 1
-            else:
-                pending = (theta, told)
-                phase = "telling"
-                opt.tell(theta, told)
-                if journal is not None:
-                    journal.entries.append(pending)
-                phase = "clean"
-                counts.told += 1
-                told_here += 1
-                counts.worst += status == "worst"
-                bar.update(1)
-            completed += 1
-
-            if journal is not None and completed % period == 0:
-                write_checkpoint(opt)
-                journal.rebase(opt)
-            if progress:
-                best = opt.best
-                post = {"best": f"{best[1]:.6g}"} if best is not None else {}
-                if counts.failed:
-                    post.update(skipped=str(counts.skipped), worst=str(counts.worst))
-                bar.set_postfix(post, refresh=False)
-            if callback is not None and callback(
-                opt, TrialInfo(completed - 1, theta, told, status, counts)
-            ):
-                break
-    except BaseException:
-        if checkpoint is not None:
-            write_checkpoint(exact_state())
-        raise
-    else:
-        if checkpoint is not None:
-            write_checkpoint(opt)
-    finally:
-        bar.close()
-        _log.info(
-            "rlpf.online.run: %d told, %d skipped, %d told as worst, %d raised, "
-            "%d non-finite, %d checkpoints",
-            counts.told,
-            counts.skipped,
-            counts.worst,
-            counts.errors,
-            counts.non_finite,
-            counts.checkpoints,
-        )
+    loop = _Run(opt, trial, checkpoint, period, on_error, callback, progress, counts, error_limit)
+    loop.run(total)
     return opt
+
+
+class _Run:
+    """One call of :func:`run`: its state between trials and its exit checkpoint."""
+
+    def __init__(
+        self,
+        opt: RLPF,
+        trial: Callable[[NDArray[np.float64]], Any],
+        checkpoint: _Path | None,
+        period: int,
+        on_error: str,
+        callback: Callable[[RLPF, TrialInfo], Any] | None,
+        progress: bool,
+        counts: RunStats,
+        error_limit: int,
+    ) -> None:
+        self.opt, self.trial, self.checkpoint, self.period = opt, trial, checkpoint, period
+        self.on_error, self.callback, self.progress = on_error, callback, progress
+        self.counts, self.error_limit = counts, error_limit
+        self.journal: _Journal | None = None
+        self.phase = _Phase.CLEAN
+        self.pending: tuple[NDArray[np.float64], float | None] | None = None
+        self.completed = self.told_here = 0
+
+    def run(self, total: int) -> None:
+        bar = tqdm(total=total, disable=not self.progress, desc="rlpf", unit="trial")
+        try:
+            if self.checkpoint is not None:
+                self.write(self.opt)  # the base the exit checkpoint is rebuilt from
+                self.journal = _Journal(self.opt, self.checkpoint)
+            while self.told_here < total:
+                if self.step(bar):
+                    break
+        except BaseException:
+            if self.checkpoint is not None:
+                self.write(self.exact_state())
+            raise
+        else:
+            if self.checkpoint is not None:
+                self.write(self.opt)
+        finally:
+            bar.close()
+            c = self.counts
+            _log.info(
+                "rlpf.online.run: %d told, %d skipped, %d told as worst, %d raised, "
+                "%d non-finite, %d checkpoints",
+                c.told,
+                c.skipped,
+                c.worst,
+                c.errors,
+                c.non_finite,
+                c.checkpoints,
+            )
+
+    def step(self, bar: Any) -> bool:
+        """One trial: ask, run, tell (or drop); True when the callback ends the run."""
+        opt, counts = self.opt, self.counts
+        self.phase = _Phase.ASKED
+        theta = opt.ask()
+        failure, reward = self.evaluate(theta)
+        status = "told"
+        told: float | None = reward
+        if failure is not None:
+            counts.last_error = failure
+            if counts.failed > self.error_limit:
+                raise RuntimeError(
+                    f"max_errors: more than {self.error_limit} trials failed; the last: {failure}"
+                )
+            told = _worst_reward(opt) if self.on_error == "worst" else None
+            status = "skipped" if told is None else "worst"
+
+        if told is None:
+            if self.journal is not None:
+                self.journal.entries.append((theta, None))
+            self.phase = _Phase.CLEAN
+            counts.skipped += 1
+        else:
+            self.pending = (theta, told)
+            self.phase = _Phase.TELLING
+            opt.tell(theta, told)
+            if self.journal is not None:
+                self.journal.entries.append(self.pending)
+            self.phase = _Phase.CLEAN
+            counts.told += 1
+            self.told_here += 1
+            counts.worst += status == "worst"
+            bar.update(1)
+        self.completed += 1
+
+        if self.journal is not None and self.completed % self.period == 0:
+            self.write(opt)
+            self.journal.rebase(opt)
+        if self.progress:
+            best = opt.best
+            post = {"best": f"{best[1]:.6g}"} if best is not None else {}
+            if counts.failed:
+                post.update(skipped=str(counts.skipped), worst=str(counts.worst))
+            bar.set_postfix(post, refresh=False)
+        return self.callback is not None and bool(
+            self.callback(opt, TrialInfo(self.completed - 1, theta, told, status, counts))
+        )
+
+    def evaluate(self, theta: NDArray[np.float64]) -> tuple[str | None, float]:
+        """Runs the trial: (None, reward), or (what failed, NaN) under "skip" and "worst"."""
+        counts = self.counts
+        try:
+            value = self.trial(theta.copy())
+        except Exception as exc:
+            if self.on_error == "raise":
+                raise
+            counts.errors += 1
+            return repr(exc), math.nan
+        try:
+            reward = float(value)
+        except (TypeError, ValueError):
+            raise TypeError(f"trial must return a real number, got {value!r}") from None
+        if not math.isfinite(reward):
+            if self.on_error == "raise":
+                raise ValueError(
+                    f"trial returned a non-finite reward {reward!r} for theta {theta!r}"
+                )
+            counts.non_finite += 1
+            return f"non-finite reward {reward!r}", math.nan
+        return None, reward
+
+    def write(self, state: RLPF) -> None:
+        assert self.checkpoint is not None
+        state.save(self.checkpoint)
+        self.counts.checkpoints += 1
+
+    def exact_state(self) -> RLPF:
+        """The state after the last completed trial (module docs, "The checkpoint")."""
+        if self.phase is _Phase.CLEAN or self.journal is None:
+            return self.opt
+        before = self.journal.replay()
+        entries = self.journal.entries
+        if self.phase is _Phase.TELLING and not (entries and entries[-1] is self.pending):
+            # The tell may or may not have gone through: compare with "asked, not told".
+            probe = before.copy()
+            probe.ask()
+            if probe.to_bytes() != self.opt.to_bytes():
+                return self.opt  # told: opt is right after it
+        return before

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import collections
 import math
-import operator
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, wait
 from dataclasses import dataclass
@@ -22,6 +21,8 @@ from typing import TYPE_CHECKING, Any, SupportsIndex
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from tqdm.auto import tqdm
+
+from ._checks import positive_int
 
 if TYPE_CHECKING:
     from concurrent.futures import Executor
@@ -53,19 +54,6 @@ class OptimizeResult:
     best_reward: float
     n_trials: int
     optimizer: RLPF
-
-
-def _positive_int(value: object, name: str) -> int:
-    """Return ``value`` as an int >= 1 (bools rejected), else raise ValueError naming ``name``."""
-    number: int | None = None
-    if isinstance(value, SupportsIndex) and not isinstance(value, bool):
-        try:
-            number = operator.index(value)
-        except TypeError:
-            number = None
-    if number is None or number < 1:
-        raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    return number
 
 
 def _scalar_reward(value: object) -> float:
@@ -100,7 +88,7 @@ def _worker_count(executor: Executor | None, n_workers: SupportsIndex | None) ->
     if executor is None:
         if n_workers is None:
             return None
-        k = _positive_int(n_workers, "n_workers")
+        k = positive_int(n_workers, "n_workers")
         if k > 1:
             raise ValueError(
                 f"n_workers={k} needs an executor (executor=...) to run the trials on, got None"
@@ -109,7 +97,7 @@ def _worker_count(executor: Executor | None, n_workers: SupportsIndex | None) ->
     if not callable(getattr(executor, "submit", None)):
         raise ValueError(f"executor must have a submit(fn, *args) method, got {executor!r}")
     if n_workers is not None:
-        return _positive_int(n_workers, "n_workers")
+        return positive_int(n_workers, "n_workers")
     for name in ("max_workers", "_max_workers"):  # concurrent.futures pools, RayExecutor
         limit = getattr(executor, name, None)
         if isinstance(limit, int) and not isinstance(limit, bool) and limit >= 1:
@@ -277,10 +265,10 @@ def optimize(
 
     if not callable(f):
         raise TypeError(f"f must be callable, got {f!r}")
-    total = _positive_int(n_trials, "n_trials")
+    total = positive_int(n_trials, "n_trials")
     size: int | None = None
     if batch_size is not None:
-        size = _positive_int(batch_size, "batch_size")
+        size = positive_int(batch_size, "batch_size")
     elif vectorized:
         raise ValueError("vectorized=True requires batch_size (an integer >= 1), got None")
     workers = _worker_count(executor, n_workers)

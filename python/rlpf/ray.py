@@ -34,7 +34,7 @@ try:
 except ImportError as exc:  # pragma: no cover - exercised only without the extra
     raise ImportError("rlpf.ray needs Ray: pip install 'rlpf[ray]'") from exc
 
-from .optimize import _positive_int
+from ._checks import positive_int
 
 __all__ = ["RayExecutor"]
 
@@ -119,7 +119,7 @@ class RayExecutor(Executor):
             cpus = float(ray.cluster_resources().get("CPU", 1.0))
             self.max_workers = max(1, int(cpus // num_cpus))
         else:
-            self.max_workers = _positive_int(max_workers, "max_workers")
+            self.max_workers = positive_int(max_workers, "max_workers")
         self.actors = bool(actors)
         self._options = {"num_cpus": num_cpus, **(options or {})}
         self._lock = threading.Lock()

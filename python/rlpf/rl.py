@@ -51,7 +51,8 @@ from typing import TYPE_CHECKING, Any, SupportsIndex
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .optimize import OptimizeResult, _positive_int, optimize
+from ._checks import integer, positive_int
+from .optimize import OptimizeResult, optimize
 
 if TYPE_CHECKING:
     from concurrent.futures import Executor
@@ -120,7 +121,7 @@ class Policy:
             raise ValueError(f"observation_space must be a rank-1 Box, got {observation_space!r}")
         if squash not in ("clip", "tanh"):
             raise ValueError(f"squash must be 'clip' or 'tanh', got {squash!r}")
-        self.hidden = tuple(_positive_int(h, "hidden") for h in hidden)
+        self.hidden = tuple(positive_int(h, "hidden") for h in hidden)
         self.squash = squash
         self.normalize = bool(normalize)
         self.observation_space = observation_space
@@ -303,8 +304,7 @@ class EpisodeReturn:
     ) -> None:
         if seeds not in ("fixed", "per_theta"):
             raise ValueError(f"seeds must be 'fixed' or 'per_theta', got {seeds!r}")
-        if isinstance(seed, bool) or not isinstance(seed, SupportsIndex) or int(seed) < 0:
-            raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+        integer(seed, "seed", 0)
         if not (isinstance(env, str) or callable(env)):
             raise ValueError(
                 f"env must be a Gymnasium id or a callable returning an env, got {env!r}"
@@ -314,10 +314,10 @@ class EpisodeReturn:
         self.policy = (
             policy if policy is not None else LinearPolicy.for_env(env, env_kwargs=env_kwargs)
         )
-        self.repeats = _positive_int(repeats, "repeats")
+        self.repeats = positive_int(repeats, "repeats")
         self.seed = int(seed)
         self.seeds = seeds
-        self.max_steps = None if max_steps is None else _positive_int(max_steps, "max_steps")
+        self.max_steps = None if max_steps is None else positive_int(max_steps, "max_steps")
         self._local = threading.local()
 
     @property

@@ -8,7 +8,9 @@
 - :mod:`~rlpf.experiments.sensitivity`: a sweep over ε0, λ, g (and PoWER's σ0).
 - :mod:`~rlpf.experiments.report` and :mod:`~rlpf.experiments.reproduce`: the table of
   claims and ``rlpf reproduce``.
-- :mod:`~rlpf.experiments.common`: tiles, alternatives, the trial loop, statistics.
+- :mod:`~rlpf.experiments.alternatives`, :mod:`~rlpf.experiments.trials`,
+  :mod:`~rlpf.experiments.stats` and :mod:`~rlpf.experiments.plotting`: tiles and
+  alternatives, the optimisers and their trial loop, statistics, figure helpers.
 
 Each ``run(...)`` uses numpy only; ``plot(...)`` needs matplotlib (the
 ``reproduce`` extra) and draws on the Agg backend.

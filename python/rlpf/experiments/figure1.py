@@ -25,7 +25,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .common import N_EXPLORE_1D, Progress, Stat, make_method, pyplot, run_trials, stat
+from .plotting import pyplot
+from .stats import Stat, stat
+from .trials import N_EXPLORE_1D, Progress, make_method, run_trials
 
 __all__ = ["N_TRIALS", "TOP_FRACTION", "Figure1Result", "plot", "run"]
 

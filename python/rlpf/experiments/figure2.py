@@ -31,7 +31,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .common import N_EXPLORE_1D, Progress, Stat, band, make_method, pyplot, run_trials, stat
+from .plotting import band, pyplot
+from .stats import Stat, stat
+from .trials import N_EXPLORE_1D, Progress, make_method, run_trials
 
 __all__ = ["LATE", "METHODS", "N_RUNS", "N_TRIALS", "Figure2Result", "plot", "run"]
 

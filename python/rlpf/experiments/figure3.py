@@ -11,7 +11,7 @@ against trials.
 RLPF runs with the library's defaults and only ``n_explore = 400`` set.
 :func:`run_grs` gives the global-random-sampling reference row on the same
 problem (expected about 1813 alternatives and 513 above threshold, see
-:func:`rlpf.experiments.common.expected_uniform_alternatives`).
+:func:`rlpf.experiments.alternatives.expected_uniform_alternatives`).
 
 >>> from rlpf.experiments import figure3
 >>> result = figure3.run(seeds=2)
@@ -27,15 +27,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .common import (
-    N_EXPLORE_2D,
-    TRIALS_2D,
-    AlternativesResult,
-    Progress,
-    p_explore_floor,
-    plot_alternatives,
-    run_alternatives,
-)
+from .alternatives import AlternativesResult, run_alternatives
+from .plotting import plot_alternatives
+from .trials import N_EXPLORE_2D, TRIALS_2D, Progress, p_explore_floor
 
 __all__ = ["N_SEEDS", "plot", "run", "run_grs", "seed_list"]
 
@@ -97,13 +91,8 @@ def plot(result: AlternativesResult, path: Any = None) -> Any:
 
     def panel_b(ax: Any) -> None:
         n = np.arange(1, result.n_trials + 1)
-        if floor is None:
-            # The documented default is not a constant floor; draw the part the run fixes.
-            p = np.where(n <= n_explore, 1.0, np.nan)
-            label = "1 for n <= L (then the library's default schedule)"
-        else:
-            p = np.where(n <= n_explore, 1.0, floor)
-            label = f"1 for n <= L = {n_explore}, then {floor:g} (library default)"
+        p = np.where(n <= n_explore, 1.0, floor)
+        label = f"1 for n <= L = {n_explore}, then {floor:g} (library default)"
         ax.plot(n, p, color="tab:blue", lw=1.5, label=label)
         ax.set_ylim(-0.05, 1.05)
         ax.set_xlabel("trial n")

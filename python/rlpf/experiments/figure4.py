@@ -26,15 +26,10 @@ from numpy.typing import ArrayLike
 
 from rlpf.baselines import PoWER
 
-from .common import (
-    TRIALS_2D,
-    AlternativesResult,
-    Method,
-    Progress,
-    plot_alternatives,
-    run_alternatives,
-)
+from .alternatives import AlternativesResult, run_alternatives
 from .figure3 import N_SEEDS, seed_list
+from .plotting import plot_alternatives
+from .trials import TRIALS_2D, Method, Progress
 
 __all__ = ["RESTARTS", "TRIALS_PER_RESTART", "plot", "run"]
 

@@ -14,10 +14,12 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from .common import AlternativesResult, Stat, expected_uniform_alternatives, library_defaults
+from .alternatives import AlternativesResult, expected_uniform_alternatives
 from .figure1 import Figure1Result
 from .figure2 import Figure2Result
 from .sensitivity import SweepResult
+from .stats import Stat
+from .trials import library_defaults
 
 __all__ = ["Row", "claims", "open_choices", "to_json", "to_markdown"]
 
@@ -221,7 +223,7 @@ def open_choices(config: dict[str, Any]) -> list[str]:
     """The choices the paper leaves open, as made here (Markdown list items)."""
     defaults = library_defaults()
     names = ("eps0", "noise_scale", "sharing", "decay", "transform", "beta", "p_explore")
-    quoted = "".join(f"\n  - {defaults[name]}" for name in names if name in defaults)
+    quoted = "".join(f"\n  - `{name}={defaults[name]!r}`" for name in names if name in defaults)
     return [
         "**The 1-D domain.** The paper gives none for its Figure 1 function. rlpf uses "
         "Θ = [0, 5] (`rlpf.problems.PAPER_1D_BOUNDS`, 30 local maxima, the landscape of "

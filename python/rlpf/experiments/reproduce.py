@@ -18,7 +18,9 @@ from pathlib import Path
 from typing import Any
 
 from . import figure1, figure2, figure3, figure4, report, sensitivity
-from .common import N_EXPLORE_1D, N_EXPLORE_2D, TRIALS_2D, expected_uniform_alternatives, pyplot
+from .alternatives import expected_uniform_alternatives
+from .plotting import pyplot
+from .trials import N_EXPLORE_1D, N_EXPLORE_2D, TRIALS_2D
 
 __all__ = ["DEFAULT_OUT", "FULL", "QUICK", "Config", "Summary", "reproduce"]
 

@@ -30,7 +30,8 @@ from typing import Any
 import numpy as np
 
 from . import figure2, figure3, figure4
-from .common import N_EXPLORE_1D, N_EXPLORE_2D, TRIALS_2D, Progress, Stat
+from .stats import Stat
+from .trials import N_EXPLORE_1D, N_EXPLORE_2D, TRIALS_2D, Progress
 
 __all__ = [
     "POWER_SIGMA0",
