@@ -285,57 +285,6 @@ mod tests {
         assert_eq!(cdf.ess(), 2.0);
     }
 
-    /// A long SIR run under a capacity: after every resampling and append the
-    /// prefix sums are those of the weights g(R_i), rebuilt fresh or summed
-    /// exactly (compensated), to a few ulps of the total.
-    #[test]
-    fn long_sir_run_keeps_the_prefix_sums_exact() {
-        use crate::{Config, Resampling, Rlpf, Transform, Variant};
-        for transform in [Transform::default(), Transform::Shift] {
-            let cfg = Config::new(&[(-50.0, 50.0), (-50.0, 50.0)])
-                .unwrap()
-                .seed(4)
-                .transform(transform)
-                .variant(Variant::Sir {
-                    resampling: Resampling::Systematic,
-                    ess_threshold: 0.5,
-                })
-                .capacity(256);
-            let mut opt = Rlpf::new(cfg).unwrap();
-            let mut theta = [0.0; 2];
-            for trial in 1..=100_000 {
-                opt.ask_into(&mut theta).unwrap();
-                let r = 1000.0 - (theta[0].abs() - 25.0).powi(2) - theta[1] * theta[1];
-                opt.tell(&theta, r).unwrap();
-                if trial % 10_000 != 0 {
-                    continue;
-                }
-                let mut fresh = Cdf::new();
-                let (mut sum, mut comp) = (0.0f64, 0.0f64);
-                let total = opt.cdf().total();
-                for i in 0..opt.len() {
-                    let w = opt.weight(i);
-                    assert!(w.is_finite() && w > 0.0);
-                    fresh.push(w);
-                    let t = sum + w;
-                    comp += if sum.abs() >= w.abs() {
-                        (sum - t) + w
-                    } else {
-                        (w - t) + sum
-                    };
-                    sum = t;
-                    let h = opt.cdf().cumulative(i + 1);
-                    assert!((h - fresh.cumulative(i + 1)).abs() <= 1e-12 * total);
-                    assert!(
-                        (h - (sum + comp)).abs() <= 1e-12 * total,
-                        "{transform:?} {trial}"
-                    );
-                }
-            }
-            assert!(opt.resamplings() > 300);
-        }
-    }
-
     #[test]
     fn ess_with_offset() {
         let mut cdf = Cdf::new();

@@ -79,6 +79,7 @@ impl Rlpf {
 
     /// Writes [`Rlpf::to_bytes`] to `path` atomically, see [`write_atomic`].
     #[cfg(feature = "std")]
+    #[cfg_attr(docsrs, doc(cfg(feature = "std")))]
     pub fn save<P: AsRef<std::path::Path>>(&self, path: P) -> Result<()> {
         write_atomic(path.as_ref(), &self.to_bytes())
     }
@@ -89,6 +90,7 @@ impl Rlpf {
     /// exactly the payload length it states is read, so a foreign or huge
     /// file is refused after 22 bytes.
     #[cfg(feature = "std")]
+    #[cfg_attr(docsrs, doc(cfg(feature = "std")))]
     pub fn load<P: AsRef<std::path::Path>>(path: P) -> Result<Self> {
         use std::io::Read;
         let path = path.as_ref();
@@ -190,6 +192,7 @@ fn not_a_file(path: &std::path::Path) -> Error {
 /// one path (threads or processes) each use their own temporary file, and
 /// the last rename wins.
 #[cfg(feature = "std")]
+#[cfg_attr(docsrs, doc(cfg(feature = "std")))]
 pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
     use core::sync::atomic::{AtomicU64, Ordering};
     use std::io::Write;

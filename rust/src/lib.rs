@@ -38,6 +38,7 @@
 //! ```
 
 #![no_std]
+#![cfg_attr(docsrs, feature(doc_cfg))]
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
@@ -48,6 +49,7 @@ extern crate std;
 pub mod bounds;
 pub mod cdf;
 #[cfg(feature = "serde")]
+#[cfg_attr(docsrs, doc(cfg(feature = "serde")))]
 pub mod checkpoint;
 pub mod error;
 mod hash;

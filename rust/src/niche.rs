@@ -16,10 +16,9 @@
 //! effort nearly equally, while g still prefers better rewards. In high
 //! dimensions cells are rarely shared and the weights are unchanged.
 //!
-//! On the CEC 2013 niching functions it raised the share of optima located to
-//! 1e-4 from 0.50 to 0.94 (Equal Maxima, 5 optima) and from 0.35 to 1.00
-//! (Himmelblau, 4 optima), and it gave more above-threshold alternatives on
-//! the paper's 2D task (see the README). The counts live in an
+//! What it changes on the CEC 2013 niching functions and on the paper's 2D
+//! task is measured in the README ("Every good policy") and in
+//! `benches/results/multimodal.md`. The counts live in an
 //! open-addressing hash table of the occupied cells. With the additive offset
 //! of the shift transform, only the transformed part is divided; resampling
 //! gives the copies the mean weight unshared, and keeps their cells' counts.
@@ -38,9 +37,9 @@ pub(crate) struct Sharing {
 }
 
 impl Sharing {
-    /// Room in the table for `m` more particles, each perhaps in a new cell,
-    /// or an error and no change; it may rehash the table, so it comes after
-    /// every other check of a tell.
+    /// Room in the table for `m` more occupied cells, or an error and no
+    /// change; it may rehash the table, so it comes after every other check
+    /// of a tell.
     pub(crate) fn try_reserve(&mut self, m: usize) -> crate::Result<()> {
         self.niches.try_reserve(m)
     }
@@ -134,7 +133,7 @@ impl Niches {
         while size < needed {
             size = size.checked_mul(2).ok_or_else(full)?;
         }
-        if size > self.slots.len() {
+        if needed > self.slots.len() && size > self.slots.len() {
             let mut slots = Vec::new();
             crate::error::reserve(&mut slots, size, "niche table")?;
             slots.resize(size, (EMPTY, 0));

@@ -401,6 +401,39 @@ impl PyRlpf {
         PyArray1::from_slice(py, self.lock().local_scales())
     }
 
+    /// P_explore as RLPF(p_explore=...) takes it: the floor after the initial
+    /// phase, a schedule tuple, or the callable.
+    #[getter]
+    fn p_explore<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        if let Some(f) = &self.p_explore {
+            return Ok(f.bind(py).clone());
+        }
+        let schedule = self.lock().config().schedule_kind();
+        Ok(match schedule {
+            Schedule::Initial { floor } => floor.into_pyobject(py)?.into_any(),
+            Schedule::Constant(p) => ("constant", p).into_pyobject(py)?.into_any(),
+            Schedule::Linear { floor, over } => {
+                ("linear", floor, over).into_pyobject(py)?.into_any()
+            }
+            Schedule::Exponential { floor, rate } => {
+                ("exponential", floor, rate).into_pyobject(py)?.into_any()
+            }
+            Schedule::External => py.None().into_bound(py),
+        })
+    }
+
+    /// g as RLPF(transform=...) takes it: its name, or the callable.
+    #[getter]
+    fn transform<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        if let Some(f) = &self.transform {
+            return Ok(f.bind(py).clone());
+        }
+        let t = self.lock().config().transform_kind();
+        Ok(crate::options::transform_name(t)
+            .into_pyobject(py)?
+            .into_any())
+    }
+
     /// The number of SIR resamplings so far.
     #[getter]
     fn resamplings(&self) -> u64 {

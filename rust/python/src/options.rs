@@ -139,7 +139,7 @@ impl Named for Transform {
 }
 
 /// The name of a transform whatever its parameters.
-fn transform_name(t: Transform) -> &'static str {
+pub(crate) fn transform_name(t: Transform) -> &'static str {
     match t {
         Transform::Identity => "identity",
         Transform::Shift => "shift",

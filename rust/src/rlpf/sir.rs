@@ -109,3 +109,83 @@ impl Rlpf {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A long SIR run under a capacity: after every resampling and append the
+    /// prefix sums are those of the weights g(R_i), rebuilt fresh or summed
+    /// exactly (compensated), to a few ulps of the total.
+    #[test]
+    fn long_sir_run_keeps_the_prefix_sums_exact() {
+        use crate::{Cdf, Config, Resampling, Transform};
+        for transform in [Transform::default(), Transform::Shift] {
+            let cfg = Config::new(&[(-50.0, 50.0), (-50.0, 50.0)])
+                .unwrap()
+                .seed(4)
+                .transform(transform)
+                .variant(Variant::Sir {
+                    resampling: Resampling::Systematic,
+                    ess_threshold: 0.5,
+                })
+                .capacity(256);
+            let mut opt = Rlpf::new(cfg).unwrap();
+            let mut theta = [0.0; 2];
+            for trial in 1..=100_000 {
+                opt.ask_into(&mut theta).unwrap();
+                let r = 1000.0 - (theta[0].abs() - 25.0).powi(2) - theta[1] * theta[1];
+                opt.tell(&theta, r).unwrap();
+                if trial % 10_000 != 0 {
+                    continue;
+                }
+                let mut fresh = Cdf::new();
+                let (mut sum, mut comp) = (0.0f64, 0.0f64);
+                let total = opt.cdf().total();
+                for i in 0..opt.len() {
+                    let w = opt.weight(i);
+                    assert!(w.is_finite() && w > 0.0);
+                    fresh.push(w);
+                    let t = sum + w;
+                    comp += if sum.abs() >= w.abs() {
+                        (sum - t) + w
+                    } else {
+                        (w - t) + sum
+                    };
+                    sum = t;
+                    let h = opt.cdf().cumulative(i + 1);
+                    assert!((h - fresh.cumulative(i + 1)).abs() <= 1e-12 * total);
+                    assert!(
+                        (h - (sum + comp)).abs() <= 1e-12 * total,
+                        "{transform:?} {trial}"
+                    );
+                }
+            }
+            assert!(opt.resamplings() > 300);
+        }
+    }
+
+    #[test]
+    fn a_capacity_bounds_the_set_and_resampled_copies_weigh_the_same() {
+        let cfg = crate::Config::new(&[(0.0, 1.0)])
+            .unwrap()
+            .seed(1)
+            // ESS >= 1 > 0.01·n: only the capacity triggers a resampling.
+            .variant(Variant::Sir {
+                resampling: Resampling::Residual,
+                ess_threshold: 0.01,
+            })
+            .capacity(8);
+        let mut opt = Rlpf::new(cfg).unwrap();
+        let mut theta = [0.0];
+        for _ in 0..8 {
+            opt.ask_into(&mut theta).unwrap();
+            opt.tell(&theta, theta[0]).unwrap();
+        }
+        // At the capacity the set was resampled down to half of it.
+        assert_eq!((opt.len(), opt.resamplings()), (4, 1));
+        let w0 = opt.weight(0);
+        assert!((0..4).all(|i| (opt.weight(i) - w0).abs() <= 1e-12 * w0));
+        assert_eq!(opt.told(), 8);
+    }
+}

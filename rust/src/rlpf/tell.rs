@@ -75,8 +75,11 @@ impl Rlpf {
         self.reserve(rewards.len())?;
         let staged = self.stage(thetas, rewards, weights, batch)?;
         if let Some(sharing) = &mut self.sharing {
-            // Last, as it rehashes the table: nothing after it can fail.
-            if let Err(e) = sharing.try_reserve(rewards.len()) {
+            // Last, as it may rehash the table: nothing after it can fail.
+            // Room for the rows that open a cell (m = 1), so the table grows
+            // as far as adding them one by one would take it.
+            let opened = self.scratch.cells.iter().filter(|c| c.1 == 1).count();
+            if let Err(e) = sharing.try_reserve(opened) {
                 if let Append::Done = staged.cdf {
                     self.cdf.rollback(staged.mark);
                 }
@@ -344,5 +347,108 @@ impl Rlpf {
             },
             e => e,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::{Config, Error, Rlpf, Transform, Variant};
+
+    fn told(cfg: Config) -> Rlpf {
+        let mut opt = Rlpf::new(cfg).unwrap();
+        let mut theta = [0.0; 2];
+        for _ in 0..50 {
+            opt.ask_into(&mut theta).unwrap();
+            opt.tell(&theta, 1.0 + theta[0]).unwrap();
+        }
+        opt
+    }
+
+    #[test]
+    fn a_refused_batch_changes_nothing() {
+        let cfg = || Config::new(&[(0.0, 1.0), (0.0, 1.0)]).unwrap().seed(2);
+        for cfg in [
+            cfg(),
+            cfg().transform(Transform::Identity),
+            cfg().variant(Variant::sir(crate::Resampling::Stratified)),
+            cfg().sharing(false),
+        ] {
+            let mut opt = told(cfg);
+            let before = opt.clone();
+            // The last row is bad in each way a tell can be: after staging
+            // the others (weights appended tentatively) it must roll back.
+            let thetas = [0.2, 0.2, 0.3, 0.3, 0.4, 0.4];
+            for (rewards, bad) in [
+                ([2.0, 3.0, f64::NAN], "reward"),
+                ([2.0, 3.0, -5.0], "weight"),
+            ] {
+                let e = opt.tell_batch(&thetas, &rewards);
+                if bad == "weight" && opt.config().transform_kind() != Transform::Identity {
+                    // Only the identity refuses a negative reward; undo the accepted batch.
+                    assert!(e.is_ok());
+                    opt = before.clone();
+                    continue;
+                }
+                assert!(e.is_err(), "{bad}");
+                assert_eq!(opt, before, "{bad}");
+            }
+            assert!(matches!(
+                opt.tell_batch(&[0.2, 0.2, 1.5, 0.3], &[1.0, 1.0]),
+                Err(Error::ThetaOutOfBounds {
+                    index: Some(1),
+                    dim: 0,
+                    ..
+                })
+            ));
+            assert_eq!(opt, before);
+        }
+    }
+
+    #[test]
+    fn a_batch_is_the_same_as_its_rows_told_one_by_one() {
+        let cfg = || Config::new(&[(0.0, 1.0), (0.0, 1.0)]).unwrap().seed(9);
+        let (mut a, mut b) = (told(cfg()), told(cfg()));
+        let thetas = [0.1, 0.9, 0.1, 0.9, 0.5, 0.5];
+        let rewards = [1.5, 1.7, 1.2];
+        a.tell_batch(&thetas, &rewards).unwrap();
+        for (t, &r) in thetas.chunks_exact(2).zip(&rewards) {
+            b.tell(t, r).unwrap();
+        }
+        assert_eq!(a, b);
+        // Rows opening several cells at once: the same counts and the same
+        // run after, whatever the table's layout.
+        let rows: alloc::vec::Vec<f64> = (0..200).map(|i| (i as f64 * 0.618).fract()).collect();
+        let rewards = [1.25; 100];
+        a.tell_batch(&rows, &rewards).unwrap();
+        for (t, &r) in rows.chunks_exact(2).zip(&rewards) {
+            b.tell(t, r).unwrap();
+        }
+        let (mut x, mut y) = ([0.0; 2], [0.0; 2]);
+        for _ in 0..200 {
+            a.ask_into(&mut x).unwrap();
+            b.ask_into(&mut y).unwrap();
+            assert_eq!(x, y);
+            a.tell(&x, x[1]).unwrap();
+            b.tell(&y, y[1]).unwrap();
+        }
+        assert_eq!(a.particles(), b.particles());
+        assert_eq!(a.cdf(), b.cdf());
+    }
+
+    #[test]
+    fn external_weights_need_the_external_transform() {
+        let mut opt = Rlpf::new(Config::new(&[(0.0, 1.0)]).unwrap()).unwrap();
+        assert!(matches!(
+            opt.tell_weighted(&[0.5], &[1.0], &[1.0]),
+            Err(Error::Unsupported { .. })
+        ));
+        let ext = Config::new(&[(0.0, 1.0)])
+            .unwrap()
+            .transform(Transform::External);
+        let mut opt = Rlpf::new(ext).unwrap();
+        assert!(opt.tell(&[0.5], 1.0).is_err());
+        assert!(opt.tell_weighted(&[0.5], &[1.0], &[0.0]).is_err());
+        opt.tell_weighted(&[0.5], &[1.0], &[2.0]).unwrap();
+        assert_eq!(opt.weight(0), 2.0);
     }
 }
