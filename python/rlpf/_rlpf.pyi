@@ -2,10 +2,12 @@
 
 from collections.abc import Callable
 from os import PathLike
-from typing import Literal, overload
+from typing import Any, Literal, final, overload
 
 import numpy as np
 import numpy.typing as npt
+
+__all__ = ["RLPF", "Mode", "__version__", "FORMAT_VERSION"]
 
 __version__: str
 FORMAT_VERSION: int
@@ -21,7 +23,11 @@ _Schedule = (
 # Strings are validated at run time: "identity", "shift", "power", "exp".
 _Transform = str | Callable[[float], float]
 _Path = str | PathLike[str]
+# typeshed's "Any trick": the value may also be None (here: before the first tell),
+# but a caller who knows it is not need not prove it to the type checker.
+_MaybeNone = Any
 
+@final
 class Mode:
     @property
     def theta(self) -> npt.NDArray[np.float64]: ...
@@ -34,9 +40,11 @@ class Mode:
     @property
     def index(self) -> int: ...
 
+@final
 class RLPF:
-    def __init__(
-        self,
+    # The compiled class is built by __new__ (it has no __init__ of its own).
+    def __new__(
+        cls,
         bounds: npt.ArrayLike,
         *,
         seed: int | None = None,
@@ -57,7 +65,7 @@ class RLPF:
         noise_scale: str = "local",
         sharing: bool = True,
         maximize: bool = True,
-    ) -> None: ...
+    ) -> RLPF: ...
     @overload
     def ask(self, n: None = None) -> npt.NDArray[np.float64]: ...
     @overload
@@ -83,7 +91,7 @@ class RLPF:
     @property
     def weights(self) -> npt.NDArray[np.float64]: ...
     @property
-    def best(self) -> tuple[npt.NDArray[np.float64], float] | None: ...
+    def best(self) -> tuple[npt.NDArray[np.float64], float] | _MaybeNone: ...
     @property
     def resamplings(self) -> int: ...
     @property
