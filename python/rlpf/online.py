@@ -14,8 +14,8 @@ so that nothing told is lost and a resumed run continues exactly::
         pass                                  # the checkpoint is already written
     # later, or after a crash:
     opt = rlpf.RLPF.load("run.rlpf")
-    told = len(opt)                           # particles told so far (SIS keeps them all)
-    rlpf.online.run(opt, run_robot, 1000 - told, checkpoint="run.rlpf", every=50)
+    if opt.told < 1000:                       # the first run may also have finished
+        rlpf.online.run(opt, run_robot, 1000 - opt.told, checkpoint="run.rlpf", every=50)
 
 The checkpoint
 --------------

@@ -191,11 +191,14 @@ def optimize(
         print(res.best_theta, res.best_reward)
         res.optimizer.save("run.rlpf")  # continue later with rlpf.RLPF.load
 
-    In parallel, on any ``concurrent.futures``-style executor::
+    In parallel, on any ``concurrent.futures``-style executor (the guard lets
+    spawned worker processes import the script without starting pools of their own)::
 
         from concurrent.futures import ProcessPoolExecutor
-        with ProcessPoolExecutor(4) as ex:
-            res = optimize(f, bounds, 2000, executor=ex, n_workers=4, seed=0)
+        from rlpf.optimize import optimize
+        if __name__ == "__main__":
+            with ProcessPoolExecutor(4) as ex:
+                res = optimize(f, bounds, 200, executor=ex, n_workers=4, seed=0)
 
     Parameters
     ----------

@@ -10,7 +10,7 @@ and on a cluster; only ``ray.init`` changes::
     # ray.init(address="ray://head-node:10001")  # or a multi-machine cluster
     reward = rlpf.rl.EpisodeReturn("CartPole-v1", seeds="per_theta")
     with RayExecutor(actors=True) as ex:         # one warm environment per worker
-        res = rlpf.optimize(reward, reward.bounds(), 2000, executor=ex, seed=0)
+        res = rlpf.optimize(reward, reward.bounds(), 500, executor=ex, seed=0)
 
 Each submitted call runs as a Ray task (default) or on one of
 ``max_workers`` actors (``actors=True``). A task unpickles the function on
@@ -83,6 +83,9 @@ class _RayFuture(Future[Any]):
 class RayExecutor(Executor):
     """A ``concurrent.futures.Executor`` that runs calls as Ray tasks or on Ray actors.
 
+    Ray must be initialised (``ray.init(...)``) before, or it is started
+    locally. ``shutdown`` kills the actors; it never shuts Ray down.
+
     Parameters
     ----------
     max_workers:
@@ -98,9 +101,6 @@ class RayExecutor(Executor):
     options:
         More Ray options for the tasks or actors (``num_gpus``,
         ``resources``, ``runtime_env``, ...).
-
-    Ray must be initialised (``ray.init(...)``) before, or it is started
-    locally. ``shutdown`` kills the actors; it never shuts Ray down.
     """
 
     def __init__(
