@@ -43,7 +43,7 @@ def test_the_stub_states_the_exported_defaults() -> None:
     tree = ast.parse((ROOT / "python" / "rlpf" / "_rlpf.pyi").read_text(encoding="utf-8"))
     rlpf_class = next(n for n in tree.body if isinstance(n, ast.ClassDef) and n.name == "RLPF")
     init = next(
-        n for n in rlpf_class.body if isinstance(n, ast.FunctionDef) and n.name == "__init__"
+        n for n in rlpf_class.body if isinstance(n, ast.FunctionDef) and n.name == "__new__"
     )
     stub = {
         arg.arg: ast.literal_eval(default)

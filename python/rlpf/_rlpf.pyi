@@ -7,7 +7,7 @@ from typing import Any, Literal, final, overload
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["RLPF", "Mode", "__version__", "FORMAT_VERSION"]
+__all__ = ["RLPF", "Mode", "CheckpointError", "DEFAULTS", "__version__", "FORMAT_VERSION"]
 
 __version__: str
 FORMAT_VERSION: int
