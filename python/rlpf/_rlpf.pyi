@@ -66,9 +66,21 @@ class RLPF:
         boundary: str = "reflect",
         noise: str = "gaussian",
         noise_scale: str = "local",
+        search: str = "particles",
         sharing: bool = True,
         maximize: bool = True,
     ) -> RLPF: ...
+    @classmethod
+    def paper(
+        cls,
+        bounds: npt.ArrayLike,
+        *,
+        seed: int | None = None,
+        n_explore: int | None = None,
+        maximize: bool | None = None,
+    ) -> RLPF: ...
+    @property
+    def lineages(self) -> dict[str, Any] | None: ...
     @overload
     def ask(self, n: None = None) -> npt.NDArray[np.float64]: ...
     @overload

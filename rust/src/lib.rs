@@ -20,6 +20,7 @@
 //! | g, line 11 | [`transform`]; sharing within niches in [`niche`] |
 //! | h and h⁻¹, lines 10–17 | [`cdf`] |
 //! | ε_n, lines 18–19 | [`noise`]; a per-particle scale in [`local_scale`] |
+//! | lines 14–19 with a (1+1)-CMA-ES per mode | [`lineage`] |
 //! | SIR resampling, section 5 | [`resample`] |
 //! | the loop, ask/tell | [`rlpf`](crate::rlpf) |
 //! | the distinct optima found | [`modes`] |
@@ -53,6 +54,7 @@ pub mod cdf;
 pub mod checkpoint;
 pub mod error;
 mod hash;
+pub mod lineage;
 pub mod local_scale;
 pub mod modes;
 pub mod niche;
@@ -66,6 +68,7 @@ pub mod transform;
 pub use bounds::Bounds;
 pub use cdf::Cdf;
 pub use error::{Error, IoKind, Result};
+pub use lineage::Search;
 pub use local_scale::NoiseScale;
 pub use modes::{MinReward, Mode};
 pub use noise::{Boundary, Noise, NoiseKind};

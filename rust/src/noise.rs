@@ -196,7 +196,7 @@ impl Noise {
 }
 
 /// Folds x into [lo, hi] by mirroring at both ends (period 2·(hi − lo)).
-fn reflect(x: f64, lo: f64, hi: f64) -> f64 {
+pub(crate) fn reflect(x: f64, lo: f64, hi: f64) -> f64 {
     let w = hi - lo;
     let y = libm::fmod(x - lo, 2.0 * w);
     let y = if y < 0.0 { y + 2.0 * w } else { y };

@@ -49,10 +49,16 @@ use crate::options::{Options, ScheduleArg, TransformArg, Wrap};
 /// - ess_threshold=0.5: SIR only; resample when ESS < ess_threshold·n.
 /// - boundary="reflect": "clip", "reflect" or "resample" for noisy θ outside Θ.
 /// - noise="gaussian": or "uniform".
+/// - search="particles": exploitation draws a particle in proportion to g(R)
+///   (the paper's); or "lineages": a lineage by the rank of its tip, each
+///   lineage a (1+1)-CMA-ES that adapts its own step size and shape and
+///   retires when it has converged (eps0, decay, noise and noise_scale then
+///   do nothing).
 /// - maximize=True: False minimises costs; rewards and best are then costs.
 ///
 /// An option that does nothing with the others (beta without "exp", power
 /// without "power", resampling or ess_threshold without "sir") is refused.
+/// RLPF.paper(bounds, ...) is the paper's Algorithm 1 as published.
 #[pyclass(module = "rlpf._rlpf", name = "RLPF", frozen)]
 pub(crate) struct PyRlpf {
     inner: Mutex<Rlpf>,
@@ -144,11 +150,11 @@ impl PyRlpf {
     #[pyo3(signature = (
         bounds, *, seed=None, n_explore=None, p_explore=None, eps0=None, decay=None,
         transform=None, beta=None, relative_beta=None, power=None, variant=None, resampling=None,
-        capacity=None, ess_threshold=None, boundary=None, noise=None, noise_scale=None, sharing=None,
-        maximize=None
+        capacity=None, ess_threshold=None, boundary=None, noise=None, noise_scale=None, search=None,
+        sharing=None, maximize=None
     ))]
     #[pyo3(
-        text_signature = "(bounds, *, seed=None, n_explore=None, p_explore=0.02, eps0=None, decay=None, transform='exp', beta=20.0, relative_beta=True, power=2.0, variant='sis', resampling='systematic', capacity=None, ess_threshold=0.5, boundary='reflect', noise='gaussian', noise_scale='local', sharing=True, maximize=True)"
+        text_signature = "(bounds, *, seed=None, n_explore=None, p_explore=0.02, eps0=None, decay=None, transform='exp', beta=20.0, relative_beta=True, power=2.0, variant='sis', resampling='systematic', capacity=None, ess_threshold=0.5, boundary='reflect', noise='gaussian', noise_scale='local', search='particles', sharing=True, maximize=True)"
     )]
     #[allow(clippy::too_many_arguments)]
     fn new<'py>(
@@ -169,6 +175,7 @@ impl PyRlpf {
         boundary: Option<Wrap<rlpf::Boundary>>,
         noise: Option<Wrap<rlpf::NoiseKind>>,
         noise_scale: Option<Wrap<rlpf::NoiseScale>>,
+        search: Option<Wrap<rlpf::Search>>,
         sharing: Option<bool>,
         maximize: Option<bool>,
     ) -> PyResult<Self> {
@@ -189,15 +196,60 @@ impl PyRlpf {
             boundary,
             noise,
             noise_scale,
+            search,
             sharing,
             maximize,
         }
-        .convert(bounds)?;
+        .convert(bounds, false)?;
         Self::wrap(
             Rlpf::new(c.config).map_err(py_err)?,
             c.p_explore,
             c.transform,
         )
+    }
+
+    /// RLPF.paper(bounds, *, seed=None, n_explore=None, maximize=True): the
+    /// paper's Algorithm 1 as published, in one call: the global noise
+    /// schedule ε_n = ε0·λ^(n−L−1) (ε0 5% of each width, λ = 0.999),
+    /// exploitation over every particle, no sharing; the other options at
+    /// their defaults.
+    #[classmethod]
+    #[pyo3(signature = (bounds, *, seed=None, n_explore=None, maximize=None))]
+    fn paper<'py>(
+        _cls: &Bound<'py, PyType>,
+        bounds: &Bound<'py, PyAny>,
+        seed: Option<Bound<'py, PyAny>>,
+        n_explore: Option<Bound<'py, PyAny>>,
+        maximize: Option<bool>,
+    ) -> PyResult<Self> {
+        let c = Options {
+            seed,
+            n_explore,
+            maximize,
+            ..Options::default()
+        }
+        .convert(bounds, true)?;
+        Self::wrap(
+            Rlpf::new(c.config).map_err(py_err)?,
+            c.p_explore,
+            c.transform,
+        )
+    }
+
+    /// With search="lineages": a dict of the lineages founded and retired so
+    /// far, and the step size σ (a fraction of each width) and tip reward of
+    /// the best live ones, best first; None with search="particles".
+    #[getter]
+    fn lineages<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, pyo3::types::PyDict>>> {
+        let Some(((founded, retired), live)) = self.lock().lineages() else {
+            return Ok(None);
+        };
+        let out = pyo3::types::PyDict::new(py);
+        out.set_item("founded", founded)?;
+        out.set_item("retired", retired)?;
+        out.set_item("sigma", live.iter().map(|l| l.0).collect::<Vec<_>>())?;
+        out.set_item("reward", live.iter().map(|l| l.1).collect::<Vec<_>>())?;
+        Ok(Some(out))
     }
 
     /// ask() -> θ of shape (d,); ask(n) -> n θ of shape (n, d).

@@ -16,7 +16,9 @@ use rlpf::config::{
     DEFAULT_DECAY, DEFAULT_EPS0_FRACTION, DEFAULT_EXPLORE_PER_DIM, DEFAULT_LOCAL_DECAY,
     DEFAULT_SHARING,
 };
-use rlpf::{Boundary, Config, NoiseKind, NoiseScale, Resampling, Schedule, Transform, Variant};
+use rlpf::{
+    Boundary, Config, NoiseKind, NoiseScale, Resampling, Schedule, Search, Transform, Variant,
+};
 
 use crate::conversion::{floats, repr, shape_str};
 use crate::errors::{py_err, value_error};
@@ -93,6 +95,14 @@ impl Named for NoiseScale {
     const OPTION: &'static str = "noise_scale";
     const TABLE: &'static [(&'static str, Self)] =
         &[("global", NoiseScale::Global), ("local", NoiseScale::Local)];
+}
+
+impl Named for Search {
+    const OPTION: &'static str = "search";
+    const TABLE: &'static [(&'static str, Self)] = &[
+        ("particles", Search::Particles),
+        ("lineages", Search::Lineages),
+    ];
 }
 
 impl Named for Resampling {
@@ -225,6 +235,7 @@ impl<'a, 'py> FromPyObject<'a, 'py> for ScheduleArg {
 }
 
 /// Every keyword option of `RLPF(...)`, `None` where not given.
+#[derive(Default)]
 pub(crate) struct Options<'py> {
     pub(crate) seed: Option<Bound<'py, PyAny>>,
     pub(crate) n_explore: Option<Bound<'py, PyAny>>,
@@ -242,6 +253,7 @@ pub(crate) struct Options<'py> {
     pub(crate) boundary: Option<Wrap<Boundary>>,
     pub(crate) noise: Option<Wrap<NoiseKind>>,
     pub(crate) noise_scale: Option<Wrap<NoiseScale>>,
+    pub(crate) search: Option<Wrap<Search>>,
     pub(crate) sharing: Option<bool>,
     pub(crate) maximize: Option<bool>,
 }
@@ -255,8 +267,33 @@ pub(crate) struct Converted {
 }
 
 impl Options<'_> {
-    pub(crate) fn convert(self, bounds: &Bound<'_, PyAny>) -> PyResult<Converted> {
-        let mut cfg = Config::new(&read_bounds(bounds)?).map_err(py_err)?;
+    /// The configuration: the core's defaults (or, with `paper`, the
+    /// paper's Algorithm 1) with every option given applied.
+    pub(crate) fn convert(self, bounds: &Bound<'_, PyAny>, paper: bool) -> PyResult<Converted> {
+        let pairs = read_bounds(bounds)?;
+        let mut cfg = if paper {
+            Config::paper(&pairs)
+        } else {
+            Config::new(&pairs)
+        }
+        .map_err(py_err)?;
+        if let Some(Wrap(s)) = self.search {
+            cfg = cfg.search(s);
+        }
+        if cfg.search_kind() == Search::Lineages {
+            // Each lineage adapts its own step: the noise options do nothing.
+            let given = [
+                ("eps0", self.eps0.is_some()),
+                ("decay", self.decay.is_some()),
+                ("noise", self.noise.is_some()),
+                ("noise_scale", self.noise_scale.is_some()),
+            ];
+            if let Some((name, _)) = given.iter().find(|(_, g)| *g) {
+                return Err(value_error(format!(
+                    "{name} does nothing with search 'lineages', where each lineage adapts its own step size and shape: pass search='particles'"
+                )));
+            }
+        }
         let d = cfg.bounds().dim();
         cfg = cfg.seed(match &self.seed {
             Some(s) => integer(s, "seed", 0)?,
@@ -498,6 +535,7 @@ pub(crate) fn defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     out.set_item("boundary", cfg.boundary_kind().name())?;
     out.set_item("noise", cfg.noise_kind().name())?;
     out.set_item("noise_scale", cfg.noise_scale_kind().name())?;
+    out.set_item("search", cfg.search_kind().name())?;
     out.set_item("sharing", DEFAULT_SHARING)?;
     out.set_item("maximize", cfg.maximizes())?;
     Ok(out)

@@ -67,6 +67,13 @@ impl Rlpf {
         self.trials += 1;
         if self.decide(p_explore) {
             self.explore(theta);
+        } else if let Some(lineages) = &mut self.lineages {
+            lineages.ask(
+                &mut self.rng,
+                theta,
+                &self.config.bounds,
+                self.config.boundary,
+            );
         } else {
             // Lines 14–17: k = ⌈h⁻¹(z)⌉.
             let k = self.cdf.invert(self.rng.random());
@@ -78,7 +85,8 @@ impl Rlpf {
     /// nothing to exploit.
     fn decide(&mut self, p_explore: f64) -> bool {
         let v: f64 = self.rng.random();
-        self.particles.is_empty() || v < p_explore
+        let idle = self.lineages.as_ref().is_some_and(|l| !l.can_exploit());
+        self.particles.is_empty() || idle || v < p_explore
     }
 
     /// Line 7: θ_n ~ U(Θ).
@@ -115,7 +123,11 @@ impl Rlpf {
         let d = self.dim();
         check_len("thetas", thetas.len(), m.saturating_mul(d))?;
         let resampling = match self.config.variant {
-            Variant::Sir { resampling, .. } if !self.particles.is_empty() => resampling,
+            Variant::Sir { resampling, .. }
+                if !self.particles.is_empty() && self.lineages.is_none() =>
+            {
+                resampling
+            }
             _ => {
                 for (j, row) in thetas.chunks_exact_mut(d).enumerate() {
                     self.step(row, p(j));

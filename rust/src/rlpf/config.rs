@@ -13,6 +13,7 @@ use alloc::vec::Vec;
 
 use crate::bounds::Bounds;
 use crate::error::{Error, Result};
+use crate::lineage::Search;
 use crate::local_scale::NoiseScale;
 use crate::noise::{Boundary, Noise, NoiseKind};
 use crate::resample::Resampling;
@@ -77,6 +78,7 @@ pub struct Config {
     pub(crate) eps0: Option<Vec<f64>>,
     pub(crate) decay: Option<f64>,
     pub(crate) noise_scale: NoiseScale,
+    pub(crate) search: Search,
     pub(crate) sharing: bool,
     pub(crate) transform: Transform,
     pub(crate) boundary: Boundary,
@@ -102,6 +104,7 @@ impl Config {
             eps0: None,
             decay: None,
             noise_scale: NoiseScale::default(),
+            search: Search::default(),
             sharing: DEFAULT_SHARING,
             transform: Transform::default(),
             boundary: Boundary::default(),
@@ -163,6 +166,25 @@ impl Config {
     pub fn noise_scale(mut self, s: NoiseScale) -> Self {
         self.noise_scale = s;
         self
+    }
+
+    /// How exploitation picks and perturbs a parent: a particle through the
+    /// CDF of g(R) (the paper's), or a lineage by rank with its own
+    /// (1+1)-CMA-ES step ([`crate::lineage`]; default [`Search::default`]).
+    pub fn search(mut self, s: Search) -> Self {
+        self.search = s;
+        self
+    }
+
+    /// The paper's Algorithm 1 as published: the global noise schedule
+    /// ε_n = ε0·λ^(n−L−1) with the defaults [`DEFAULT_EPS0_FRACTION`] and
+    /// [`DEFAULT_DECAY`], no sharing, exploitation over every particle. The
+    /// other options keep their defaults.
+    pub fn paper(bounds: &[(f64, f64)]) -> Result<Self> {
+        Ok(Self::new(bounds)?
+            .search(Search::Particles)
+            .noise_scale(NoiseScale::Global)
+            .sharing(false))
     }
 
     /// Divide each weight by the crowding of its cell of width ε0 when it is
@@ -264,6 +286,16 @@ impl Config {
         self.sharing && !matches!(self.transform, Transform::External | Transform::Shift)
     }
 
+    /// The search.
+    pub fn search_kind(&self) -> Search {
+        self.search
+    }
+
+    /// Whether each particle carries a local noise scale.
+    pub fn has_local_scales(&self) -> bool {
+        self.search == Search::Particles && self.noise_scale == NoiseScale::Local
+    }
+
     /// The noise scale.
     pub fn noise_scale_kind(&self) -> NoiseScale {
         self.noise_scale
@@ -341,6 +373,7 @@ mod tests {
             eps0,
             decay,
             noise_scale,
+            search,
             sharing,
             transform,
             boundary,
@@ -362,6 +395,7 @@ mod tests {
         assert_eq!(eps0, None);
         assert_eq!(decay, None);
         assert_eq!(noise_scale, NoiseScale::Local);
+        assert_eq!(search, Search::Particles);
         assert_eq!(sharing, DEFAULT_SHARING);
         assert!(DEFAULT_SHARING);
         assert_eq!(

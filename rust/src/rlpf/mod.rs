@@ -55,7 +55,8 @@ pub use config::{
 
 use crate::cdf::Cdf;
 use crate::error::{Error, Result};
-use crate::local_scale::{LocalScales, NoiseScale};
+use crate::lineage::{Lineages, Search};
+use crate::local_scale::LocalScales;
 use crate::niche::Sharing;
 use crate::noise::Noise;
 use crate::particles::ParticleSet;
@@ -66,7 +67,8 @@ use sir::Sir;
 ///
 /// State that only one option uses lives in an `Option` that is `Some`
 /// exactly under that option: `sir` under [`Variant::Sir`], `local` under
-/// [`NoiseScale::Local`], `sharing` when [`Config::shares`].
+/// [`NoiseScale::Local`](crate::NoiseScale::Local) (with [`Search::Particles`]), `lineages` under
+/// [`Search::Lineages`], `sharing` when [`Config::shares`].
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Rlpf {
@@ -82,6 +84,7 @@ pub struct Rlpf {
     best: Option<Best>,
     sir: Option<Sir>,
     local: Option<LocalScales>,
+    lineages: Option<Lineages>,
     sharing: Option<Sharing>,
     #[cfg_attr(feature = "serde", serde(skip))]
     scratch: Scratch,
@@ -126,7 +129,8 @@ impl Rlpf {
             told: 0,
             best: None,
             sir: config.is_sir().then(Sir::default),
-            local: (config.noise_scale == NoiseScale::Local).then(LocalScales::default),
+            local: config.has_local_scales().then(LocalScales::default),
+            lineages: (config.search == Search::Lineages).then(Lineages::default),
             sharing: config.shares().then(Sharing::default),
             scratch: Scratch::default(),
             config,
@@ -181,6 +185,16 @@ impl Rlpf {
     /// The local noise scale of each particle (empty with the global scale).
     pub fn local_scales(&self) -> &[f64] {
         self.local.as_ref().map_or(&[], |l| l.scales())
+    }
+
+    /// With [`Search::Lineages`]: lineages founded and retired so far, and
+    /// the step size σ (a fraction of the width) and tip reward (in the
+    /// caller's sense) of the best live ones, best first.
+    pub fn lineages(&self) -> Option<((u64, u64), Vec<(f64, f64)>)> {
+        self.lineages.as_ref().map(|l| {
+            let live = l.summary().map(|(s, r)| (s, self.user(r))).collect();
+            (l.counts(), live)
+        })
     }
 
     /// The CDF of the weights.

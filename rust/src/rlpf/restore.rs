@@ -6,7 +6,7 @@
 use super::{config::Variant, Rlpf};
 use crate::bounds::Bounds;
 use crate::error::{Error, Result};
-use crate::local_scale::NoiseScale;
+use crate::lineage::Search;
 use crate::noise::Noise;
 use crate::transform::Transform;
 
@@ -47,7 +47,7 @@ impl Rlpf {
         if self.sir.is_some() != sir || self.sir.as_ref().is_some_and(|s| s.effective.len() != n) {
             return bad("effective rewards do not match the particle count");
         }
-        let local = self.config.noise_scale == NoiseScale::Local;
+        let local = self.config.has_local_scales();
         if self.local.is_some() != local
             || self
                 .local
@@ -55,6 +55,15 @@ impl Rlpf {
                 .is_some_and(|l| !l.is_consistent(self.particles.rewards()))
         {
             return bad("local noise scales do not match the particle count");
+        }
+        let lineages = self.config.search_kind() == Search::Lineages;
+        if self.lineages.is_some() != lineages
+            || self
+                .lineages
+                .as_ref()
+                .is_some_and(|l| !l.is_consistent(&self.config.bounds))
+        {
+            return bad("lineages do not match the search or the bounds");
         }
         if self.sharing.is_some() != self.config.shares()
             || self

@@ -6,7 +6,6 @@
 use alloc::vec::Vec;
 
 use super::Rlpf;
-use crate::local_scale::NoiseScale;
 use crate::niche::Niches;
 use crate::particles::ParticleSet;
 use crate::resample::Resampling;
@@ -67,7 +66,6 @@ impl Rlpf {
         self.particles.gather(&indices, &mut spare);
         self.scratch.particles = Some(spare);
         if let Some(local) = &mut self.local {
-            debug_assert_eq!(self.config.noise_scale, NoiseScale::Local);
             local.gather(&indices);
         }
         if let Some(sharing) = &mut self.sharing {

@@ -293,6 +293,9 @@ impl Rlpf {
             if let Some(local) = &mut self.local {
                 local.told(theta, r, self.particles.rewards());
             }
+            if let Some(lineages) = &mut self.lineages {
+                lineages.told(theta, r);
+            }
             self.particles.push(theta, r);
             if let Some(sir) = &mut self.sir {
                 sir.effective.push(r);
