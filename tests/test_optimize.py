@@ -217,3 +217,136 @@ def test_minimize_batched() -> None:
     )
     assert res.best_reward == res.optimizer.rewards.min()
     assert res.best_reward < 1e-2
+
+
+# -- stop rules, callbacks, scipy's fields, logging ------------------------------------
+
+
+def test_scipy_fields() -> None:
+    res = optimize(neg_bowl, UNIT2, 40, seed=11)
+    assert res.x is res.best_theta
+    assert res.fun == res.best_reward
+    assert res.nfev == res.n_trials == 40
+    assert res.success is True
+    assert "n_trials=40" in res.message
+
+
+def test_callbacks_see_every_told_trial() -> None:
+    seen: list[tuple[int, int, float]] = []
+
+    def watch(opt: rlpf.RLPF, trial: Any) -> None:
+        assert opt.told == trial.number + 1  # called after the tell
+        np.testing.assert_array_equal(opt.thetas[-1], trial.theta)
+        seen.append((trial.number, opt.told, trial.reward))
+
+    res = optimize(neg_bowl, UNIT2, 30, seed=12, callbacks=watch)
+    assert [n for n, _, _ in seen] == list(range(30))
+    np.testing.assert_array_equal([r for _, _, r in seen], res.optimizer.rewards)
+    # the same run as without the callback
+    assert res.optimizer.to_bytes() == optimize(neg_bowl, UNIT2, 30, seed=12).optimizer.to_bytes()
+
+
+@pytest.mark.parametrize("batch_size", [None, 4])
+def test_truthy_callback_stops(batch_size: int | None) -> None:
+    def stop_at_ten(opt: rlpf.RLPF, trial: Any) -> bool:
+        return trial.number == 9
+
+    res = optimize(neg_bowl, UNIT2, 100, seed=13, batch_size=batch_size, callbacks=[stop_at_ten])
+    told = 10 if batch_size is None else 12  # the batch of the tenth trial is told whole
+    assert res.nfev == res.optimizer.told == told
+    assert "stop_at_ten" in res.message
+    assert res.success
+
+
+def test_target_stops_at_the_first_trial_reaching_it() -> None:
+    res = optimize(neg_bowl, UNIT2, 2000, seed=14, target=-1e-3)
+    rewards = res.optimizer.rewards
+    assert res.nfev < 2000
+    assert rewards[-1] >= -1e-3 and (rewards[:-1] < -1e-3).all()
+    assert res.success and "target" in res.message
+    costs = optimize(cost, UNIT2, 2000, seed=14, target=1e-3, maximize=False).optimizer.rewards
+    assert costs[-1] <= 1e-3 and (costs[:-1] > 1e-3).all()
+
+
+def test_target_not_reached_is_no_success() -> None:
+    res = optimize(neg_bowl, UNIT2, 30, seed=15, target=1.0)
+    assert res.nfev == 30
+    assert res.success is False
+    assert "n_trials=30" in res.message
+
+
+def test_patience() -> None:
+    res = optimize(lambda t: 1.0, UNIT2, 100, seed=16, patience=5)
+    assert res.nfev == 6  # the first trial is the best; five more without a better one
+    assert "patience=5" in res.message
+    improving = optimize(lambda t: float(t[0] + t[1]), UNIT2, 300, seed=16, patience=300)
+    assert improving.nfev == 300
+
+
+def test_max_time_sequential() -> None:
+    import time
+
+    def slow(t: NDArray[np.float64]) -> float:
+        time.sleep(0.01)
+        return neg_bowl(t)
+
+    start = time.monotonic()
+    res = optimize(slow, UNIT2, 10_000, seed=17, max_time=0.3)
+    elapsed = time.monotonic() - start
+    assert 5 <= res.nfev < 10_000
+    assert elapsed < 0.3 + 0.5
+    assert "max_time=0.3" in res.message
+
+
+@pytest.mark.parametrize("ordered", [False, True])
+def test_max_time_and_callbacks_with_an_executor(ordered: bool) -> None:
+    import time
+    from concurrent.futures import ThreadPoolExecutor
+
+    def slow(t: NDArray[np.float64]) -> float:
+        time.sleep(0.05)
+        return neg_bowl(t)
+
+    with ThreadPoolExecutor(2) as ex:
+        start = time.monotonic()
+        res = optimize(slow, UNIT2, 10_000, seed=18, executor=ex, ordered=ordered, max_time=0.4)
+        elapsed = time.monotonic() - start
+        assert 2 <= res.nfev < 10_000 and res.nfev == res.optimizer.told
+        assert elapsed < 0.4 + 0.5
+        assert "max_time" in res.message
+        res = optimize(
+            slow,
+            UNIT2,
+            50,
+            seed=18,
+            executor=ex,
+            ordered=ordered,
+            callbacks=lambda opt, trial: trial.number == 4,
+        )
+        assert res.nfev == res.optimizer.told == 5
+
+
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [
+        ("target", float("nan")),
+        ("target", "1"),
+        ("max_time", 0),
+        ("max_time", -1.0),
+        ("patience", 0),
+        ("patience", 2.5),
+        ("callbacks", 3),
+        ("callbacks", [print, 3]),
+    ],
+)
+def test_stop_rule_validation(name: str, value: Any, raises_named: Any) -> None:
+    with raises_named(name):
+        optimize(neg_bowl, UNIT2, 10, seed=0, **{name: value})
+
+
+def test_progress_and_summary_are_logged(caplog: pytest.LogCaptureFixture) -> None:
+    with caplog.at_level("INFO", logger="rlpf.optimize"):
+        optimize(neg_bowl, UNIT2, 50, seed=19, target=0.5)
+    messages = [r.getMessage() for r in caplog.records if r.name == "rlpf.optimize"]
+    assert sum("/50 trials" in m for m in messages) == 10
+    assert "n_trials=50 trials told; best reward" in messages[-1]

@@ -12,9 +12,10 @@ evaluation loop has to be under your own control.
 from __future__ import annotations
 
 import collections
+import logging
 import math
-import operator
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, wait
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, SupportsIndex
@@ -23,12 +24,16 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from tqdm.auto import tqdm
 
+from . import _checks
+
 if TYPE_CHECKING:
     from concurrent.futures import Executor
 
     from ._rlpf import RLPF
 
-__all__ = ["OptimizeResult", "optimize"]
+__all__ = ["OptimizeResult", "Trial", "optimize"]
+
+_log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -47,25 +52,148 @@ class OptimizeResult:
     optimizer:
         The :class:`rlpf.RLPF` instance, to inspect (``thetas``,
         ``rewards``), checkpoint (``save``) or continue (``ask``/``tell``).
+    success:
+        False only when a ``target`` was given and not reached.
+    message:
+        Why the run stopped: the budget, the target, the time limit, the
+        patience or a callback.
+
+    The names of :class:`scipy.optimize.OptimizeResult` are there too:
+    ``x`` is ``best_theta``, ``fun`` is ``best_reward`` (a reward when
+    maximising, a cost with ``maximize=False``) and ``nfev`` is ``n_trials``.
     """
 
     best_theta: NDArray[np.float64]
     best_reward: float
     n_trials: int
     optimizer: RLPF
+    success: bool = True
+    message: str = ""
+
+    @property
+    def x(self) -> NDArray[np.float64]:
+        """scipy's name of :attr:`best_theta`."""
+        return self.best_theta
+
+    @property
+    def fun(self) -> float:
+        """scipy's name of :attr:`best_reward`."""
+        return self.best_reward
+
+    @property
+    def nfev(self) -> int:
+        """scipy's name of :attr:`n_trials`: the trials evaluated and told."""
+        return self.n_trials
 
 
-def _positive_int(value: object, name: str) -> int:
-    """Return ``value`` as an int >= 1 (bools rejected), else raise ValueError naming ``name``."""
-    number: int | None = None
-    if isinstance(value, SupportsIndex) and not isinstance(value, bool):
-        try:
-            number = operator.index(value)
-        except TypeError:
-            number = None
-    if number is None or number < 1:
-        raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    return number
+@dataclass(frozen=True)
+class Trial:
+    """One told trial, as a callback of :func:`optimize` receives it.
+
+    ``number`` counts the told trials of the run from 0; ``theta`` is a copy
+    of the parameter vector and ``reward`` what ``f`` returned for it.
+    """
+
+    number: int
+    theta: NDArray[np.float64]
+    reward: float
+
+
+Callback = Callable[["RLPF", Trial], Any]
+
+
+class _StopRules:
+    """The stop rules of :func:`optimize`, checked after every told trial."""
+
+    def __init__(
+        self,
+        optimizer: RLPF,
+        total: int,
+        callbacks: list[Callback],
+        target: float | None,
+        max_time: float | None,
+        patience: int | None,
+    ) -> None:
+        self.optimizer = optimizer
+        self.total = total
+        self.callbacks = callbacks
+        self.target = target
+        self.max_time = max_time
+        self.patience = patience
+        self.maximize = bool(optimizer.maximize)
+        self.start = time.monotonic()
+        self.told = 0
+        self.best = -math.inf if self.maximize else math.inf
+        self.since_best = 0
+        self.reached = False
+        self.stopped = False  # the first reason to stop is the one reported
+        self.message = f"n_trials={total} trials told"
+        self.every = max(1, total // 10)
+
+    def remaining(self) -> float | None:
+        """Seconds left under ``max_time`` (None: no limit)."""
+        if self.max_time is None:
+            return None
+        return max(0.0, self.max_time - (time.monotonic() - self.start))
+
+    def stop(self, message: str) -> bool:
+        if not self.stopped:
+            self.stopped = True
+            self.message = message
+        return True
+
+    def out_of_time(self) -> bool:
+        left = self.remaining()
+        if left is not None and left <= 0.0:
+            return self.stop(f"max_time={self.max_time:g} s reached after {self.told} trials")
+        return False
+
+    def after(self, theta: NDArray[np.float64], reward: float) -> bool:
+        """Account for one told trial; True when the run must stop."""
+        number = self.told
+        self.told += 1
+        better = reward > self.best if self.maximize else reward < self.best
+        if better:
+            self.best = reward
+            self.since_best = 0
+            _log.debug("trial %d: new best reward %.6g", number, reward)
+        else:
+            self.since_best += 1
+        if self.told % self.every == 0:
+            _log.info(
+                "%d/%d trials, best reward %.6g, %.1f s",
+                self.told,
+                self.total,
+                self.best,
+                time.monotonic() - self.start,
+            )
+        stop = False
+        if self.callbacks:
+            trial = Trial(number=number, theta=np.array(theta, dtype=np.float64), reward=reward)
+            for callback in self.callbacks:
+                if callback(self.optimizer, trial):
+                    name = getattr(callback, "__name__", repr(callback))
+                    stop = self.stop(f"stopped by callback {name} after {self.told} trials")
+                    break
+        if self.target is not None:
+            hit = self.best >= self.target if self.maximize else self.best <= self.target
+            if hit and not self.reached:
+                self.reached = True
+                stop = self.stop(
+                    f"target={self.target:g} reached after {self.told} trials "
+                    f"(best reward {self.best:.6g})"
+                )
+        if self.patience is not None and self.since_best >= self.patience:
+            stop = self.stop(
+                f"patience={self.patience}: no better reward in the last "
+                f"{self.since_best} trials (after {self.told} trials)"
+            )
+        if self.told < self.total and self.out_of_time():
+            stop = True
+        return stop
+
+
+_positive_int = _checks.positive_int  # the name the other drivers import
 
 
 def _scalar_reward(value: object) -> float:
@@ -124,14 +252,17 @@ def _run_parallel(
     executor: Executor,
     k: int,
     ordered: bool,
-    on_told: Callable[[], None],
-) -> None:
+    on_told: Callable[[NDArray[np.float64], float], bool],
+    remaining: Callable[[], float | None],
+) -> int:
     """Keep ``k`` trials of ``f`` in flight on ``executor`` and tell each result.
 
     An ask needs only the particles told so far, so there is no generation
     barrier: a finished trial is told and replaced by a new ask at once.
     Ordered: the oldest trial is told first, then one new trial is asked, so
-    the sequence of asks and tells does not depend on timing.
+    the sequence of asks and tells does not depend on timing. ``on_told``
+    returns True to stop (a stop rule); ``remaining`` bounds each wait by the
+    time left. Returns the number of told trials.
     """
     # Insertion order is submission order; the value is the θ that was asked.
     in_flight: collections.OrderedDict[Future[Any], NDArray[np.float64]] = collections.OrderedDict()
@@ -148,21 +279,24 @@ def _run_parallel(
         while submitted < min(k, total):
             submit()
         while told < total:
-            if ordered:
-                ready = [next(iter(in_flight))]
-            else:
-                done, _ = wait(list(in_flight), return_when=FIRST_COMPLETED)
-                # results that arrived together are told in submission order
-                ready = [fut for fut in in_flight if fut in done]
+            waiting = [next(iter(in_flight))] if ordered else list(in_flight)
+            done, _ = wait(waiting, timeout=remaining(), return_when=FIRST_COMPLETED)
+            if not done:
+                return told  # max_time passed while waiting
+            # results that arrived together are told in submission order
+            ready = [fut for fut in in_flight if fut in done]
             for fut in ready:
-                reward = _scalar_reward(fut.result())  # waits (ordered); raises f's error
-                optimizer.tell(in_flight.pop(fut), reward)
+                reward = _scalar_reward(fut.result())  # raises f's error
+                theta = in_flight.pop(fut)
+                optimizer.tell(theta, reward)
                 told += 1
-                on_told()
+                if on_told(theta, reward):
+                    return told
                 if ordered and submitted < total:
                     submit()
             while not ordered and submitted < total and len(in_flight) < k:
                 submit()
+        return told
     finally:
         for fut in in_flight:
             fut.cancel()
@@ -179,6 +313,10 @@ def optimize(
     n_workers: SupportsIndex | None = None,
     ordered: bool = False,
     progress: bool = False,
+    callbacks: Callback | Sequence[Callback] | None = None,
+    target: float | None = None,
+    max_time: float | None = None,
+    patience: SupportsIndex | None = None,
     **options: Any,
 ) -> OptimizeResult:
     """Maximise (or, with ``maximize=False``, minimise) ``f`` over a box with RLPF.
@@ -251,6 +389,22 @@ def optimize(
         may idle when trial durations vary.
     progress:
         Show a tqdm progress bar.
+    callbacks:
+        A callable, or a sequence of them, called after every told trial as
+        ``callback(optimizer, trial)`` with the :class:`rlpf.RLPF` and a
+        :class:`Trial` (``number``, ``theta``, ``reward``). A truthy return
+        stops the run. In batches, each row is passed in turn after the
+        batch is told.
+    target:
+        Stop as soon as the best reward reaches ``target`` (>= when
+        maximising, <= for a cost with ``maximize=False``). The result's
+        ``success`` says whether it was reached.
+    max_time:
+        Seconds of wall time: no trial is asked after they pass, and with an
+        executor the wait for results ends then. A running ``f`` is not
+        interrupted.
+    patience:
+        Stop after ``patience`` told trials in a row without a better reward.
     **options:
         Keyword options of :class:`rlpf.RLPF` (``seed``, ``n_explore``,
         ``p_explore``, ``eps0``, ``decay``, ``transform``, ``maximize``, ...).
@@ -258,12 +412,21 @@ def optimize(
     Returns
     -------
     OptimizeResult
+        With ``n_trials`` (``nfev``) the trials told, fewer than the budget
+        when a stop rule ended the run; with an executor, trials still in
+        flight at the stop are cancelled where the executor allows and are
+        not told.
+
+    Progress is logged to the ``rlpf.optimize`` logger: every tenth of the
+    budget and a summary at the end at INFO, every new best at DEBUG.
 
     Raises
     ------
     ValueError
         For a non-positive or non-integer ``n_trials``, ``batch_size`` or
-        ``n_workers``, ``vectorized=True`` without ``batch_size``,
+        ``n_workers`` or ``patience``, a non-finite ``target``, a
+        non-positive ``max_time``, ``callbacks`` that are not callable,
+        ``vectorized=True`` without ``batch_size``,
         ``batch_size`` with an executor, ``n_workers > 1`` without one, a
         vectorized ``f`` returning the wrong shape, invalid
         ``bounds``/``options`` or a non-finite reward returned by ``f``.
@@ -290,7 +453,13 @@ def optimize(
             "time as workers free up); pass batch_size=None"
         )
 
+    hooks = _checks.callables(callbacks, "callbacks")
+    goal = None if target is None else _checks.finite_real(target, "target")
+    limit = None if max_time is None else _checks.positive_real(max_time, "max_time")
+    wait_for = _checks.optional_positive_int(patience, "patience")
+
     optimizer = RLPF(bounds, **options)
+    rules = _StopRules(optimizer, total, hooks, goal, limit, wait_for)
 
     done = 0
     with tqdm(total=total, disable=not progress, desc="rlpf", unit="trial") as bar:
@@ -304,27 +473,45 @@ def optimize(
                     bar.set_postfix(best=f"{best[1]:.6g}", refresh=False)
             bar.update(k)
 
+        def told_one(theta: NDArray[np.float64], reward: float) -> bool:
+            advanced(1)
+            return rules.after(theta, reward)
+
         if executor is not None and workers is not None:
             _run_parallel(
-                optimizer, f, total, executor, workers, bool(ordered), lambda: advanced(1)
+                optimizer, f, total, executor, workers, bool(ordered), told_one, rules.remaining
             )
-        while done < total:
+            if done < total:
+                rules.out_of_time()  # the wait for results ended at max_time
+            stopped = True
+        else:
+            stopped = False
+        while not stopped and done < total:
             if size is None:
                 theta = optimizer.ask()
-                optimizer.tell(theta, _scalar_reward(f(theta.copy())))
-                k = 1
+                reward = _scalar_reward(f(theta.copy()))
+                optimizer.tell(theta, reward)
+                stopped = told_one(theta, reward)
             else:
                 k = min(size, total - done)
                 thetas = optimizer.ask(k)
-                optimizer.tell(thetas, _evaluate_batch(f, thetas, vectorized))
-            advanced(k)
+                rewards = _evaluate_batch(f, thetas, vectorized)
+                optimizer.tell(thetas, rewards)
+                for theta, reward in zip(thetas, rewards):
+                    stopped = told_one(theta, float(reward)) or stopped
 
     best = optimizer.best
     assert best is not None  # at least one trial has been told
     best_theta, best_reward = best
+    success = goal is None or rules.reached
+    _log.info(
+        "%s; best reward %.6g; %.2f s", rules.message, best_reward, time.monotonic() - rules.start
+    )
     return OptimizeResult(
         best_theta=np.array(best_theta, dtype=np.float64),
         best_reward=float(best_reward),
-        n_trials=total,
+        n_trials=done,
         optimizer=optimizer,
+        success=success,
+        message=rules.message,
     )
