@@ -64,9 +64,40 @@ parameter units) merges a mode into a better one closer than it.
 
 from __future__ import annotations
 
+import importlib
+from typing import Any
+
 from . import problems
 from ._rlpf import FORMAT_VERSION, RLPF, Mode, __version__
 from .optimize import OptimizeResult, optimize
+
+# Submodules imported on first use (PEP 562), so that ``import rlpf`` stays
+# light and loads no optional dependency: ``rlpf.rl`` needs gymnasium,
+# ``rlpf.ray`` Ray, ``rlpf.optuna`` Optuna, ``rlpf.plot`` matplotlib, each
+# named with its extra when missing.
+_SUBMODULES = (
+    "baselines",
+    "experiments",
+    "online",
+    "optuna",
+    "plot",
+    "ray",
+    "rl",
+    "space",
+)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _SUBMODULES:
+        module = importlib.import_module(f".{name}", __name__)
+        globals()[name] = module
+        return module
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_SUBMODULES))
+
 
 __all__ = [
     "FORMAT_VERSION",

@@ -51,6 +51,7 @@ from typing import TYPE_CHECKING, Any, SupportsIndex
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._checks import require
 from .optimize import OptimizeResult, _positive_int, optimize
 
 if TYPE_CHECKING:
@@ -69,8 +70,7 @@ EnvSpec = Any  # an environment id (str) or a callable returning a gymnasium.Env
 
 def _make_env(env: EnvSpec, env_kwargs: dict[str, Any] | None) -> Any:
     if isinstance(env, str):
-        import gymnasium as gym
-
+        gym = require("gymnasium", "rlpf.rl", "rl")
         # The passive checker only warns, and costs a Python call per step.
         return gym.make(env, disable_env_checker=True, **(env_kwargs or {}))
     if callable(env):
@@ -114,8 +114,7 @@ class Policy:
         squash: str = "clip",
         normalize: bool = True,
     ) -> None:
-        from gymnasium import spaces
-
+        spaces = require("gymnasium.spaces", "rlpf.rl", "rl")
         if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
             raise ValueError(f"observation_space must be a rank-1 Box, got {observation_space!r}")
         if squash not in ("clip", "tanh"):
