@@ -1,4 +1,5 @@
-"""The ``rlpf`` command: ``rlpf reproduce`` (the paper's experiments) and ``rlpf demo``."""
+"""The ``rlpf`` command: ``rlpf reproduce`` (the paper's experiments), ``rlpf demo`` and
+``rlpf plot`` (figures of a saved run)."""
 
 from __future__ import annotations
 
@@ -39,6 +40,16 @@ def _reproduce(args: argparse.Namespace) -> int:
         if not row.holds:
             print(f"  does not hold: {row.experiment}: {row.metric}: {row.measured}")
     for path in summary.files:
+        print(f"wrote {path}")
+    return 0
+
+
+def _plot(args: argparse.Namespace) -> int:
+    import rlpf
+    from rlpf.plot import save_all
+
+    opt = rlpf.RLPF.load(args.checkpoint)
+    for path in save_all(opt, args.out, dims=args.dims):
         print(f"wrote {path}")
     return 0
 
@@ -84,6 +95,23 @@ def main(argv: list[str] | None = None) -> int:
     demo.add_argument("--trials", type=int, default=2000)
     demo.add_argument("--seed", type=int, default=0)
     demo.set_defaults(run=_demo)
+    plot = sub.add_parser(
+        "plot",
+        help="draw a saved run: rewards, particles and step sizes",
+        description="Load a checkpoint written by RLPF.save and write rewards.png, "
+        "particles.png and scales.png.",
+    )
+    plot.add_argument("checkpoint", help="a file written by RLPF.save")
+    plot.add_argument("--out", default="rlpf-plots", help="output directory (default: %(default)s)")
+    plot.add_argument(
+        "--dims",
+        type=_at_least(0),
+        nargs=2,
+        default=[0, 1],
+        metavar=("I", "J"),
+        help="the two dimensions of the particle plot (default: 0 1)",
+    )
+    plot.set_defaults(run=_plot)
     args = parser.parse_args(argv)
     return int(args.run(args))
 

@@ -538,5 +538,3 @@ class Optimizer:
     def load(cls, path: str | os.PathLike[str], **callables: Any) -> Optimizer:
         with open(path, "rb") as fh:
             return cls.from_bytes(fh.read(), **callables)
-
-
