@@ -56,8 +56,8 @@ def test_tuner_with_optuna_search_and_rlpf_sampler(ray_local: Any, tmp_path: Pat
     )
     results = tuner.fit()
     assert len(results) == 16 and not results.errors
-    losses = sorted(r.metrics["loss"] for r in results)
-    study = search._ot_study  # the Optuna study OptunaSearch asks and tells
+    losses = sorted((results[i].metrics or {})["loss"] for i in range(len(results)))
+    study: Any = search._ot_study  # the Optuna study OptunaSearch asks and tells
     trials = study.get_trials(states=(optuna.trial.TrialState.COMPLETE,))
     assert len(trials) == 16
     assert sorted(t.value for t in trials) == losses
