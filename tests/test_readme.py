@@ -6,6 +6,9 @@ import contextlib
 import io
 import re
 from pathlib import Path
+from typing import Any
+
+import pytest
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 
@@ -45,3 +48,51 @@ def test_readme_modes_example_finds_the_four_optima() -> None:
     # The example shows its own output in comments: the run prints exactly that.
     shown = [line[2:] for line in block.splitlines() if line.startswith("# [")]
     assert printed == shown
+
+
+def run_block(marker: str) -> tuple[dict[str, Any], list[str]]:
+    """Run the README's Python block that contains ``marker``, as a script; return its globals
+    and printed lines."""
+    block = next(b for b in _python_blocks() if marker in b)
+    namespace: dict[str, Any] = {"__name__": "__main__"}
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(block, str(README), "exec"), namespace)
+    return namespace, out.getvalue().strip().splitlines()
+
+
+def test_readme_stop_rules(monkeypatch: pytest.MonkeyPatch) -> None:
+    ns, printed = run_block("callbacks=[watch]")
+    res = ns["res"]
+    assert printed[0] == "True target=0.0001 reached after 685 trials"
+    assert res.success and res.fun < 1e-4 and res.nfev == 685
+
+
+def test_readme_search_space(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    ns, printed = run_block("from rlpf.space import")
+    assert printed == ["4 tanh 0.001 0.2"]
+    restored = ns["Optimizer"].load("search.rlpf")
+    assert restored.to_bytes() == ns["opt"].to_bytes()
+
+
+def test_readme_dask(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    ns, printed = run_block("LocalCluster")
+    assert ns["res"].nfev == 400 and ns["res"].best_reward > 999.0
+
+
+def test_readme_optuna() -> None:
+    ns, printed = run_block("RLPFSampler(seed=0), direction")
+    assert printed == ["4 tanh"]
+
+
+def test_readme_plots(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    ns, _ = run_block("rlpf.plot.save_all")
+    assert sorted(p.name for p in (tmp_path / "plots").iterdir()) == [
+        "particles.png",
+        "rewards.png",
+        "scales.png",
+    ]
+    assert len(ns["ax"].texts) == 4  # four modes ranked

@@ -129,6 +129,7 @@ class _StopRules:
         self.stopped = False  # the first reason to stop is the one reported
         self.message = f"n_trials={total} trials told"
         self.every = max(1, total // 10)
+        self.word = "reward" if self.maximize else "cost"
 
     def remaining(self) -> float | None:
         """Seconds left under ``max_time`` (None: no limit)."""
@@ -156,14 +157,15 @@ class _StopRules:
         if better:
             self.best = reward
             self.since_best = 0
-            _log.debug("trial %d: new best reward %.6g", number, reward)
+            _log.debug("trial %d: new best %s %.6g", number, self.word, reward)
         else:
             self.since_best += 1
         if self.told % self.every == 0:
             _log.info(
-                "%d/%d trials, best reward %.6g, %.1f s",
+                "%d/%d trials, best %s %.6g, %.1f s",
                 self.told,
                 self.total,
+                self.word,
                 self.best,
                 time.monotonic() - self.start,
             )
@@ -179,10 +181,7 @@ class _StopRules:
             hit = self.best >= self.target if self.maximize else self.best <= self.target
             if hit and not self.reached:
                 self.reached = True
-                stop = self.stop(
-                    f"target={self.target:g} reached after {self.told} trials "
-                    f"(best reward {self.best:.6g})"
-                )
+                stop = self.stop(f"target={self.target:g} reached after {self.told} trials")
         if self.patience is not None and self.since_best >= self.patience:
             stop = self.stop(
                 f"patience={self.patience}: no better reward in the last "
@@ -505,7 +504,12 @@ def optimize(
     best_theta, best_reward = best
     success = goal is None or rules.reached
     _log.info(
-        "%s; best reward %.6g; %.2f s", rules.message, best_reward, time.monotonic() - rules.start
+        "%s; best %s %.6g at %s; %.2f s",
+        rules.message,
+        rules.word,
+        best_reward,
+        np.array2string(np.asarray(best_theta), precision=6),
+        time.monotonic() - rules.start,
     )
     return OptimizeResult(
         best_theta=np.array(best_theta, dtype=np.float64),
