@@ -217,3 +217,41 @@ def test_optuna_matplotlib_plots(tmp_path: Path) -> None:
         fig.savefig(path)
         assert path.stat().st_size > 10_000
         matplotlib.pyplot.close(fig)
+
+
+def test_enqueued_trials_are_told_at_the_centre_of_their_cells() -> None:
+    sampler = RLPFSampler(seed=5)
+    study = optuna.create_study(sampler=sampler)
+    study.optimize(objective, n_trials=5)
+    fixed = {"lr": 1e-3, "layers": 4, "act": "tanh", "x": 0.3, "s": 0.7, "even": 12}
+    study.enqueue_trial(fixed)
+    study.optimize(objective, n_trials=3)
+    enqueued = study.trials[5]
+    assert enqueued.params == fixed and "rlpf:theta" not in enqueued.system_attrs
+    opt, space = sampler.optimizer, sampler.space
+    assert opt is not None and space is not None
+    row = sampler.told_trials.index(5)
+    theta = opt.thetas[row]
+    assert space.decode(theta)["act"] == "tanh" and theta[0] == 1.5  # the middle of option 1
+    assert theta[1] == 6.0 and theta[2] == 4.0  # even = 12 is step 6; layers = 4
+    assert opt.rewards[row] == enqueued.value
+
+
+def test_a_shrinking_search_space_rebuilds_and_tells_every_trial_again() -> None:
+    def changing(trial: Any) -> float:
+        x = trial.suggest_float("x", -1.0, 1.0)
+        if trial.number < 10:
+            return (x - 0.3) ** 2 + trial.suggest_float("y", 0.0, 1.0)
+        return (x - 0.3) ** 2
+
+    sampler = RLPFSampler(seed=6)
+    study = optuna.create_study(sampler=sampler)
+    study.optimize(changing, n_trials=10)
+    opt = sampler.optimizer
+    assert opt is not None and opt.dim == 2
+    study.optimize(changing, n_trials=30)
+    opt = sampler.optimizer
+    assert opt is not None and opt.dim == 1  # only x is in every trial now
+    assert sampler.told_trials == list(range(40))  # the old trials told again, on x alone
+    np.testing.assert_array_equal(opt.thetas[:, 0], [t.params["x"] for t in study.trials])
+    assert abs(study.best_params["x"] - 0.3) < 0.05
