@@ -2,6 +2,13 @@
 
     python benches/gym_bench.py [--seeds 10] [--jobs 2] [--envs CartPole-v1,...]
                                 [--json gym_bench.json] [--markdown gym_bench.md] [--quick]
+    python benches/gym_bench.py --throughput [--markdown gym_throughput.md]
+
+``--throughput`` measures instead the episodes per second of
+``EpisodeReturn`` one episode after another (``vector=False``), in lockstep
+(``vector=True``) and on ``gymnasium.vector.SyncVectorEnv``
+(``vector="gymnasium"``), for one θ at a time and for batches of 16 rows,
+with each environment's policy and ``repeats`` and θ uniform in its box.
 
 Each method searches the parameters θ of the same policy (:mod:`rlpf.rl`)
 in the same box ``[−scale, scale]^d``, on the same reward: R(θ) is the mean
@@ -233,6 +240,44 @@ def _commit() -> str | None:
         return None
 
 
+def throughput(configs: list[EnvConfig], rounds: int = 3, rows: int = 32) -> str:
+    """Episodes per second of each vector mode, as a Markdown table (median of ``rounds``)."""
+    lines = [
+        "| environment | policy, d | θ per call | sequential | lockstep (`vector=True`) "
+        '| `vector="gymnasium"` | lockstep / sequential |',
+        "|---|---|---|---|---|---|---|",
+    ]
+    for c in configs:
+        policy = rlpf.rl.Policy.for_env(c.env, hidden=c.hidden, squash=c.squash)
+        thetas = np.random.default_rng(0).uniform(-c.scale, c.scale, (rows, policy.dim))
+        kind = f"MLP {c.hidden}, {policy.dim}" if c.hidden else f"linear, {policy.dim}"
+        for k in (1, 16):
+            rates = {}
+            for mode in (False, True, "gymnasium"):
+                ret = rlpf.rl.EpisodeReturn(
+                    c.env, policy, repeats=c.repeats, seeds="per_theta", vector=mode
+                )
+                ret(thetas[:k] if mode else thetas[0])  # make the environments first
+                times = []
+                for _ in range(rounds):
+                    t0 = time.perf_counter()
+                    if mode:
+                        for i in range(0, rows, k):
+                            ret(thetas[i : i + k])
+                    else:
+                        for t in thetas:
+                            ret(t)
+                    times.append(time.perf_counter() - t0)
+                rates[mode] = rows * c.repeats / statistics.median(times)
+                ret.close()
+            lines.append(
+                f"| {c.env} | {kind} | {k} | {rates[False]:.0f} | {rates[True]:.0f} "
+                f"| {rates['gymnasium']:.0f} | {rates[True] / rates[False]:.2f}× |"
+            )
+            print(lines[-1], file=sys.stderr)
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seeds", type=int, default=10)
@@ -241,10 +286,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--methods", default=",".join(METHODS))
     parser.add_argument("--quick", action="store_true", help="a tenth of each budget, 2 seeds")
     parser.add_argument("--json", default="gym_bench.json")
-    parser.add_argument("--markdown", default="gym_bench.md")
+    parser.add_argument("--markdown", default=None, help="default gym_bench.md (gym_throughput.md)")
+    parser.add_argument(
+        "--throughput", action="store_true", help="episodes per second of the vector modes"
+    )
     args = parser.parse_args(argv)
 
     configs = [ENVS[e] for e in args.envs.split(",")]
+    if args.throughput:
+        table = throughput(configs)
+        with open(args.markdown or "gym_throughput.md", "w") as f:
+            f.write(table)
+        print(table)
+        return 0
+    args.markdown = args.markdown or "gym_bench.md"
     seeds = 2 if args.quick else args.seeds
     if args.quick:
         configs = [

@@ -96,3 +96,9 @@ def test_readme_plots(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
         "scales.png",
     ]
     assert len(ns["ax"].texts) == 4  # four modes ranked
+
+
+def test_readme_vector_episodes() -> None:
+    ns, printed = run_block("vectorized=True, seed=0)")
+    assert printed == ["96 98.7"]
+    assert ns["ret"].vector is True

@@ -43,6 +43,7 @@ size is ``Σ (inputs + 1) · outputs``; a linear policy on CartPole-v1
 
 from __future__ import annotations
 
+import functools
 import math
 import threading
 from collections.abc import Callable, Sequence
@@ -214,6 +215,49 @@ class Policy:
         low, high = self._low, self._high
         return lambda obs: np.clip(features(obs), low, high)
 
+    def batch_actor(self, thetas: ArrayLike) -> Callable[[Any], Any]:
+        """π_θ for the rows of ``thetas`` (n, d) at once: observations (n, obs) -> n actions.
+
+        Row i acts with θ_i; each row's arithmetic is independent of the
+        others, so a row's actions do not depend on the batch it is in.
+        """
+        t = np.array(thetas, dtype=np.float64, ndmin=2)
+        if t.ndim != 2 or t.shape[1] != self.dim:
+            raise ValueError(f"thetas must have shape (n, {self.dim}), got shape {t.shape}")
+        n = t.shape[0]
+        layers = []
+        at = 0
+        for n_in, n_out in zip(self.layer_sizes[:-1], self.layer_sizes[1:]):
+            w = t[:, at : at + n_in * n_out].reshape(n, n_out, n_in)
+            at += n_in * n_out
+            layers.append((w, t[:, at : at + n_out]))
+            at += n_out
+        *hidden, (w_out, b_out) = layers
+        mid, half = self._obs_mid, self._obs_half
+
+        def features(obs: Any) -> NDArray[np.float64]:
+            x = (np.asarray(obs, dtype=np.float64) - mid) / half
+            for w, b in hidden:
+                x = np.tanh(np.einsum("noi,ni->no", w, x) + b)
+            return np.asarray(np.einsum("noi,ni->no", w_out, x) + b_out)
+
+        if self.discrete:
+            start = self._start
+            rows = np.arange(n)
+
+            def act_discrete(obs: Any) -> NDArray[np.int64]:
+                z = features(obs)
+                k = np.argmax(z, axis=1)
+                # action 0 has logit 0; argmax([0, z]) with ties to the lower action
+                return np.asarray(start + np.where(z[rows, k] > 0.0, k + 1, 0), dtype=np.int64)
+
+            return act_discrete
+        if self.squash == "tanh":
+            a_mid, a_half = self._mid, self._half
+            return lambda obs: a_mid + a_half * np.tanh(features(obs))
+        low, high = self._low, self._high
+        return lambda obs: np.clip(features(obs), low, high)
+
     def act(self, theta: ArrayLike, obs: Any) -> Any:
         """The action π_θ(obs) (unpacks θ on every call; use :meth:`actor` in a loop)."""
         return self.actor(theta)(obs)
@@ -287,6 +331,19 @@ class EpisodeReturn:
         order or process evaluates it.
     max_steps:
         Cut episodes after this many steps (None: the environment's own limit).
+    vector:
+        ``False`` (default): one episode after another. ``True``: in
+        lockstep, the ``repeats`` episodes of one θ and, called with a
+        ``(k, d)`` array, the episodes of all k rows (k rewards returned; use
+        it with ``optimize(..., batch_size=k, vectorized=True)``). Each step
+        evaluates the policy for every running episode in one batched
+        product, then steps those environments; an ended episode's
+        environment is not stepped again. ``"gymnasium"``: the same lockstep
+        on a ``gymnasium.vector.SyncVectorEnv``, which steps every
+        environment until the longest episode ends (ended ones are reset
+        and their steps discarded). A row's reward does not depend on the
+        batch it is in; it equals the sequential one up to the rounding of
+        the policy's sums (exactly, in the tests, for discrete actions).
     """
 
     def __init__(
@@ -299,6 +356,7 @@ class EpisodeReturn:
         seeds: str = "fixed",
         max_steps: SupportsIndex | None = None,
         env_kwargs: dict[str, Any] | None = None,
+        vector: bool | str = False,
     ) -> None:
         if seeds not in ("fixed", "per_theta"):
             raise ValueError(f"seeds must be 'fixed' or 'per_theta', got {seeds!r}")
@@ -317,6 +375,9 @@ class EpisodeReturn:
         self.seed = int(seed)
         self.seeds = seeds
         self.max_steps = None if max_steps is None else _positive_int(max_steps, "max_steps")
+        if vector not in (False, True, "gymnasium"):
+            raise ValueError(f"vector must be False, True or 'gymnasium', got {vector!r}")
+        self.vector = vector
         self._local = threading.local()
 
     @property
@@ -352,17 +413,108 @@ class EpisodeReturn:
             if terminated or truncated or (limit is not None and steps >= limit):
                 return total
 
-    def __call__(self, theta: ArrayLike) -> float:
-        """R(θ): the mean return over the trial's episodes."""
+    def __call__(self, theta: ArrayLike) -> Any:
+        """R(θ): the mean return over the trial's episodes.
+
+        With ``vector=True`` θ may also be a ``(k, d)`` array: then the
+        ``(k,)`` rewards of its rows, all episodes run in lockstep.
+        """
+        if self.vector:
+            t = np.asarray(theta, dtype=np.float64)
+            if t.ndim == 2:
+                return self._lockstep(t)
+            return float(self._lockstep(t[None, :])[0])
         returns = [self.episode(theta, s) for s in self.episode_seeds(theta)]
         return float(np.mean(returns))
 
+    def _vector_env(self, n: int) -> Any:
+        """This thread's vector environment of ``n`` copies (kept for later calls)."""
+        cache = getattr(self._local, "vector_envs", None)
+        if cache is None:
+            cache = self._local.vector_envs = {}
+        vec = cache.get(n)
+        if vec is None:
+            gym = require("gymnasium", "rlpf.rl", "rl")
+            make = functools.partial(_make_env, self.env, self.env_kwargs)
+            vec = cache[n] = gym.vector.SyncVectorEnv([make] * n)
+        return vec
+
+    def _envs(self, n: int) -> list[Any]:
+        """At least ``n`` environments of this thread (kept for later calls)."""
+        envs = getattr(self._local, "envs", None)
+        if envs is None:
+            envs = self._local.envs = []
+        while len(envs) < n:
+            envs.append(_make_env(self.env, self.env_kwargs))
+        return envs
+
+    def _lockstep(self, thetas: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The rewards of the rows of ``thetas``, all their episodes run in lockstep."""
+        if thetas.ndim != 2 or thetas.shape[1] != self.dim or thetas.shape[0] < 1:
+            raise ValueError(f"theta must have shape (k, {self.dim}), got shape {thetas.shape}")
+        k, r = thetas.shape[0], self.repeats
+        n = k * r
+        seeds = [s for t in thetas for s in self.episode_seeds(t)]
+        rows = np.repeat(thetas, r, axis=0)
+        totals = np.zeros(n)
+        if self.vector == "gymnasium":
+            self._vector_steps(rows, seeds, totals)
+        else:
+            self._own_steps(rows, seeds, totals)
+        return np.array([np.mean(totals[i * r : (i + 1) * r]) for i in range(k)])
+
+    def _own_steps(self, rows: NDArray[np.float64], seeds: list[int], totals: Any) -> None:
+        n = len(rows)
+        envs = self._envs(n)
+        obs = np.array([envs[i].reset(seed=seeds[i])[0] for i in range(n)], dtype=np.float64)
+        running = np.arange(n)
+        steps = 0
+        act = self.policy.batch_actor(rows)
+        limit = self.max_steps
+        while len(running):
+            actions = act(obs[running])
+            steps += 1
+            still = []
+            for j, i in enumerate(running):
+                o, reward, terminated, truncated, _ = envs[i].step(actions[j])
+                totals[i] += float(reward)
+                obs[i] = o
+                if not (terminated or truncated or (limit is not None and steps >= limit)):
+                    still.append(i)
+            if len(still) < len(running):
+                running = np.array(still, dtype=np.int64)
+                act = self.policy.batch_actor(rows[running])  # the running rows only
+
+    def _vector_steps(self, rows: NDArray[np.float64], seeds: list[int], totals: Any) -> None:
+        n = len(rows)
+        vec = self._vector_env(n)
+        act = self.policy.batch_actor(rows)
+        obs, _ = vec.reset(seed=seeds)
+        steps = np.zeros(n, dtype=np.int64)
+        running = np.ones(n, dtype=bool)
+        limit = self.max_steps
+        while running.any():
+            obs, reward, terminated, truncated, _ = vec.step(act(obs))
+            # an ended environment is reset by the vector env on its next step: not counted
+            totals[running] += np.asarray(reward, dtype=np.float64)[running]
+            steps[running] += 1
+            ended = np.asarray(terminated) | np.asarray(truncated)
+            if limit is not None:
+                ended |= steps >= limit
+            running &= ~ended
+
     def close(self) -> None:
-        """Close this thread's environment (made again on the next call)."""
+        """Close this thread's environments (made again on the next call)."""
         env = getattr(self._local, "env", None)
         if env is not None:
             env.close()
             self._local.env = None
+        for vec in (getattr(self._local, "vector_envs", None) or {}).values():
+            vec.close()
+        self._local.vector_envs = None
+        for other in getattr(self._local, "envs", None) or []:
+            other.close()
+        self._local.envs = None
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
