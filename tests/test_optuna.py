@@ -191,6 +191,8 @@ def test_bad_options(raises_named: Any) -> None:
         RLPFSampler(eps0=0.1)
     with raises_named("seed", -1):
         RLPFSampler(seed=-1)
+    with raises_named("decay", 0.0):
+        RLPFSampler(decay=0.0)
     with pytest.raises(ValueError, match="multi-objective"):
         optuna.create_study(sampler=RLPFSampler(), directions=["minimize", "minimize"]).optimize(
             lambda t: (t.suggest_float("x", 0, 1), 1.0), n_trials=3

@@ -71,6 +71,13 @@ def test_encoding() -> None:
     assert Float(1e-5, 1e-1, log=True).decode(math.log(1e-1)) <= 1e-1
 
 
+def test_choice_options_are_the_objects_given() -> None:
+    marker = object()
+    opt = Optimizer({"f": Choice([abs, marker]), "x": Float(0.0, 1.0)}, seed=0)
+    seen = {id(p["f"]) for p in opt.ask(50)}
+    assert seen == {id(abs), id(marker)}
+
+
 def test_asks_are_in_the_space() -> None:
     opt = Optimizer(mixed_space(), seed=0)
     for p in opt.ask(500) + [opt.ask() for _ in range(20)]:

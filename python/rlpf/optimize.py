@@ -480,8 +480,8 @@ def optimize(
             _run_parallel(
                 optimizer, f, total, executor, workers, bool(ordered), told_one, rules.remaining
             )
-            if done < total:
-                rules.out_of_time()  # the wait for results ended at max_time
+            if done < total and not rules.stopped and limit is not None:  # waited to max_time
+                rules.stop(f"max_time={limit:g} s reached after {done} trials")
             stopped = True
         else:
             stopped = False

@@ -157,6 +157,7 @@ class RLPFSampler(BaseSampler):
             raise ValueError(f"pruned must be one of {', '.join(_PRUNED)}, got {pruned!r}")
         if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
             raise ValueError(f"seed must be an integer >= 0 or None, got {seed!r}")
+        RLPF([(0.0, 1.0)], seed=0, **options)  # bad options fail here, not at the first trial
         self._seed = seed
         self._pruned = pruned
         self._options = options

@@ -262,7 +262,8 @@ class Space:
             spec = spec.spec
         if not isinstance(spec, Mapping):
             raise ValueError(f"space must be a dict of parameters, got {spec!r}")
-        self.spec: dict[str, Any] = copy.deepcopy(dict(spec))
+        # the nested dicts are copied; parameters and constants are shared, not copied
+        self.spec: dict[str, Any] = _copy_dicts(spec)
         entries = list(_flatten(self.spec))
         self.paths: list[Path] = [p for p, v in entries if isinstance(v, _Parameter)]
         self.parameters: list[_Parameter] = [v for _, v in entries if isinstance(v, _Parameter)]
@@ -325,6 +326,10 @@ class Space:
             except ValueError as exc:
                 raise ValueError(f"params[{'.'.join(path)!r}]: {exc}") from None
         return theta
+
+
+def _copy_dicts(spec: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: _copy_dicts(v) if isinstance(v, Mapping) else v for k, v in spec.items()}
 
 
 def _put(out: dict[str, Any], path: Path, value: Any) -> None:
