@@ -8,6 +8,9 @@ import re
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
+
+import pytest
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 CACHE = README.parent / ".mypy_cache"
@@ -73,3 +76,57 @@ def test_readme_wheel_commands_are_what_ci_runs() -> None:
     ci = (README.parent / ".ci" / "run").read_text(encoding="utf-8")
     assert build.split("&&")[-1].strip() in ci  # maturin build --release --out dist
     assert "cp39-abi3" in install and "dist/rlpf-*-cp39-abi3-*.whl" in ci
+
+
+def run_block(marker: str) -> tuple[dict[str, Any], list[str]]:
+    """Run the README's Python block that contains ``marker``, as a script; return its globals
+    and printed lines."""
+    block = next(b for b in _python_blocks() if marker in b)
+    namespace: dict[str, Any] = {"__name__": "__main__"}
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(block, str(README), "exec"), namespace)
+    return namespace, out.getvalue().strip().splitlines()
+
+
+def test_readme_stop_rules(monkeypatch: pytest.MonkeyPatch) -> None:
+    ns, printed = run_block("callbacks=[watch]")
+    res = ns["res"]
+    assert printed[0] == "True target=0.0001 reached after 685 trials"
+    assert res.success and res.fun < 1e-4 and res.nfev == 685
+
+
+def test_readme_search_space(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    ns, printed = run_block("from rlpf.space import")
+    assert printed == ["4 tanh 0.001 0.2"]
+    restored = ns["Optimizer"].load("search.rlpf")
+    assert restored.to_bytes() == ns["opt"].to_bytes()
+
+
+def test_readme_dask(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    ns, printed = run_block("LocalCluster")
+    assert ns["res"].nfev == 400 and ns["res"].best_reward > 999.0
+
+
+def test_readme_optuna() -> None:
+    ns, printed = run_block("RLPFSampler(seed=0), direction")
+    assert printed == ["4 tanh"]
+
+
+def test_readme_plots(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    ns, _ = run_block("rlpf.plot.save_all")
+    assert sorted(p.name for p in (tmp_path / "plots").iterdir()) == [
+        "particles.png",
+        "rewards.png",
+        "scales.png",
+    ]
+    assert len(ns["ax"].texts) == 4  # four modes ranked
+
+
+def test_readme_vector_episodes() -> None:
+    ns, printed = run_block("vectorized=True, seed=0)")
+    assert printed == ["96 98.7"]
+    assert ns["ret"].vector is True

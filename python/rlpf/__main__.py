@@ -1,8 +1,10 @@
-"""The ``rlpf`` command: ``rlpf reproduce`` (the paper's experiments) and ``rlpf demo``.
+"""The ``rlpf`` command: ``rlpf reproduce`` (the paper's experiments), ``rlpf demo`` and
+``rlpf plot`` (figures of a saved run).
 
 A mistake in the command line (a bad number, an output directory that cannot be
-written) is reported in one line on stderr with exit status 2, as argparse does;
-Ctrl-C stops the run with one line and exit status 130.
+written, a file that is not a checkpoint) is reported in one line on stderr with
+exit status 2, as argparse does; Ctrl-C stops the run with one line and exit
+status 130.
 """
 
 from __future__ import annotations
@@ -104,6 +106,21 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _plot(args: argparse.Namespace) -> int:
+    import rlpf
+    from rlpf.plot import save_all
+
+    try:
+        opt = rlpf.RLPF.load(args.checkpoint)
+    except (OSError, ValueError) as e:
+        raise _UsageError(f"checkpoint {args.checkpoint!r}: {e}") from None
+    if max(args.dims) >= opt.dim:
+        raise _UsageError(f"argument --dims: must be below d = {opt.dim}, got {args.dims}")
+    for path in save_all(opt, _writable_directory(args.out), dims=args.dims):
+        print(f"wrote {path}")
+    return 0
+
+
 def _integer(minimum: int, limit: int | None = None) -> Callable[[str], int]:
     """An argparse type: an integer >= ``minimum`` (and < ``limit``, a power of two)."""
     rule = f"an integer >= {minimum}"
@@ -133,7 +150,7 @@ def parser() -> argparse.ArgumentParser:
     top = _Parser(prog="rlpf", description=_DESCRIPTION)
     top.add_argument("--version", action="version", version=_version())
     sub = top.add_subparsers(
-        dest="command", required=True, metavar="{reproduce,demo}", help="the command to run"
+        dest="command", required=True, metavar="{reproduce,demo,plot}", help="the command to run"
     )
     rep = sub.add_parser(
         "reproduce",
@@ -188,6 +205,25 @@ def parser() -> argparse.ArgumentParser:
     )
     demo.add_argument("--no-progress", action="store_true", help="no progress bar")
     demo.set_defaults(run=_demo)
+    plot = sub.add_parser(
+        "plot",
+        help="draw a saved run: rewards, particles and step sizes",
+        description="Load a checkpoint written by RLPF.save and write rewards.png, "
+        "particles.png and scales.png.",
+    )
+    plot.add_argument("checkpoint", help="a file written by RLPF.save")
+    plot.add_argument(
+        "--out", default="rlpf-plots", metavar="DIR", help="output directory (default: %(default)s)"
+    )
+    plot.add_argument(
+        "--dims",
+        type=_integer(0),
+        nargs=2,
+        default=[0, 1],
+        metavar=("I", "J"),
+        help="the two dimensions of the particle plot (default: 0 1)",
+    )
+    plot.set_defaults(run=_plot)
     return top
 
 
