@@ -117,7 +117,7 @@ def test_version() -> None:
 def test_help_is_plain_text_and_every_option_has_one() -> None:
     top = parser()
     subs = next(a for a in top._actions if isinstance(a, argparse._SubParsersAction))
-    assert set(subs.choices) == {"reproduce", "demo"}
+    assert set(subs.choices) == {"reproduce", "demo", "plot"}
     for command in (top, *subs.choices.values()):
         text = command.format_help()
         assert "``" not in text and ":func:" not in text

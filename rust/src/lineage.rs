@@ -37,6 +37,10 @@
 //!   IPOP-CMA-ES, Auger & Hansen 2005). At most [`MAX_LIVE`] lineages are
 //!   live; a new one beyond that displaces the worst.
 //!
+//!   A lineage whose tip comes within [`DUPLICATE_STEPS`] of its steps of a
+//!   better tip, live or retired as converged, is a duplicate of that mode
+//!   and retires too, so that each mode is refined once.
+//!
 //! The step actually taken is what the updates learn from: a child that the
 //! bounds reflected updates σ but not A. A child is matched to its lineage
 //! through the θ it was asked with, as in [`crate::local_scale`].
@@ -83,6 +87,8 @@ pub const TOL_F: f64 = 1e-12;
 pub const PATIENCE: u64 = 100;
 /// See [`PATIENCE`].
 pub const PATIENCE_PER_DIM: u64 = 20;
+/// A lineage within this many of its steps of a better tip is a duplicate.
+pub const DUPLICATE_STEPS: f64 = 3.0;
 /// The most open asks remembered, as in [`crate::local_scale::MAX_PENDING`].
 pub const MAX_PENDING: usize = 1 << 12;
 
@@ -138,6 +144,9 @@ pub(crate) struct Lineages {
     zs: VecDeque<f64>,
     founded: u64,
     retired: u64,
+    // The tips of the last lineages retired as converged (at most MAX_LIVE),
+    // for the duplicate test.
+    done: VecDeque<(Vec<f64>, f64)>,
     // The step of the ask or tell in progress, and a work vector.
     #[cfg_attr(feature = "serde", serde(skip))]
     scratch: Vec<f64>,
@@ -243,7 +252,7 @@ impl Lineages {
 
     /// A told particle (θ, internal reward r): a child updates its lineage,
     /// any other θ founds one.
-    pub(crate) fn told(&mut self, theta: &[f64], r: f64) {
+    pub(crate) fn told(&mut self, theta: &[f64], r: f64, bounds: &Bounds) {
         let d = theta.len();
         let k = key(theta);
         let last = self.pending.len().wrapping_sub(1);
@@ -262,7 +271,7 @@ impl Lineages {
                 .map(|j| (j, p))
         });
         match child {
-            Some((j, p)) => self.update(j, theta, r, p.sigma, p.folded),
+            Some((j, p)) => self.update(j, theta, r, p.sigma, p.folded, bounds),
             None => self.found(theta, r),
         }
     }
@@ -303,7 +312,15 @@ impl Lineages {
 
     /// A child of lineage `j` told: the success rule, the shape, the tip.
     /// `scratch` holds the child's step y = A·z (in units of σ and width).
-    fn update(&mut self, j: usize, theta: &[f64], r: f64, sigma: f64, folded: bool) {
+    fn update(
+        &mut self,
+        j: usize,
+        theta: &[f64],
+        r: f64,
+        sigma: f64,
+        folded: bool,
+        bounds: &Bounds,
+    ) {
         let d = theta.len() as f64;
         let (y, work) = (&self.scratch, &mut self.work);
         let lin = &mut self.live[j];
@@ -338,11 +355,46 @@ impl Lineages {
             }
         }
         let patience = PATIENCE + PATIENCE_PER_DIM * theta.len() as u64;
-        if lin.sigma * lin.longest_axis() < TOL_X || lin.stalled >= patience {
+        let step = lin.sigma * lin.longest_axis();
+        if step < TOL_X || lin.stalled >= patience {
+            let done = self.live.swap_remove(j);
+            if self.done.len() == MAX_LIVE {
+                self.done.pop_front();
+            }
+            self.done.push_back((done.tip, done.reward));
+            self.retired += 1;
+        } else if success && self.duplicate(j, step, bounds) {
             self.live.swap_remove(j);
             self.retired += 1;
         }
         self.rank();
+    }
+
+    /// Whether lineage `j`, after a success with step length `step`, has come
+    /// within [`DUPLICATE_STEPS`] steps of a tip at least as good (live, or
+    /// retired as converged): it is refining a mode another lineage has, so
+    /// its effort goes elsewhere. Distances are in units of each width.
+    fn duplicate(&self, j: usize, step: f64, bounds: &Bounds) -> bool {
+        let lin = &self.live[j];
+        let reach = DUPLICATE_STEPS * step;
+        let near = |tip: &[f64]| {
+            let d2: f64 = tip
+                .iter()
+                .zip(&lin.tip)
+                .enumerate()
+                .map(|(k, (a, b))| ((a - b) / bounds.width(k)).powi(2))
+                .sum();
+            d2 < reach * reach
+        };
+        let live = self.live.iter().enumerate().any(|(i, o)| {
+            i != j
+                && (o.reward > lin.reward || o.reward == lin.reward && o.id < lin.id)
+                && near(&o.tip)
+        });
+        live || self
+            .done
+            .iter()
+            .any(|(tip, r)| *r >= lin.reward && near(tip))
     }
 
     /// The MU best live tips, best first (ties: the older lineage first).
@@ -398,6 +450,11 @@ impl Lineages {
                     && l.ancestors.len() <= ANCESTORS
                     && l.ancestors.iter().all(|v| v.is_finite())
             })
+            && self.done.len() <= MAX_LIVE
+            && self
+                .done
+                .iter()
+                .all(|(tip, r)| bounds.contains(tip) && r.is_finite())
     }
 }
 
@@ -573,14 +630,14 @@ mod tests {
         for seed in 0..5 {
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
             let mut ls = Lineages::default();
-            ls.told(&[4.0, 4.0], f(&[4.0, 4.0]));
+            ls.told(&[4.0, 4.0], f(&[4.0, 4.0]), &b);
             let (mut best, mut ratio) = (f64::NEG_INFINITY, 0.0f64);
             let mut x = [0.0; 2];
             while ls.can_exploit() {
                 ls.ask(&mut rng, &mut x, &b, Boundary::Reflect);
                 let r = f(&x);
                 best = best.max(r);
-                ls.told(&x, r);
+                ls.told(&x, r, &b);
                 if let Some(l) = ls.live.first().filter(|l| !l.a.is_empty()) {
                     let row = |i: usize| libm::sqrt(l.a[2 * i].powi(2) + l.a[2 * i + 1].powi(2));
                     ratio = ratio.max(row(0) / row(1));
@@ -597,7 +654,7 @@ mod tests {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
         let mut ls = Lineages::default();
         for (t, r) in [(0.1, 1.0), (0.5, 3.0), (0.9, 2.0), (0.3, 0.5)] {
-            ls.told(&[t], r);
+            ls.told(&[t], r, &b);
         }
         let ids: Vec<u64> = ls.top.iter().map(|&i| ls.live[i].id).collect();
         assert_eq!(ids, [1, 2, 0]);
@@ -608,7 +665,7 @@ mod tests {
                 break;
             }
             ls.ask(&mut rng, &mut x, &b, Boundary::Reflect);
-            ls.told(&x, 0.0);
+            ls.told(&x, 0.0, &b);
         }
         assert!(!ls.can_exploit());
         assert_eq!(ls.counts(), (4, 4));

@@ -294,7 +294,7 @@ impl Rlpf {
                 local.told(theta, r, self.particles.rewards());
             }
             if let Some(lineages) = &mut self.lineages {
-                lineages.told(theta, r);
+                lineages.told(theta, r, &self.config.bounds);
             }
             self.particles.push(theta, r);
             if let Some(sir) = &mut self.sir {

@@ -1,0 +1,110 @@
+"""search="lineages": a (1+1)-CMA-ES per lineage, drawn by the rank of its tip.
+
+Margins hold on every seed tried (0-9); the tests use five."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+
+import rlpf
+
+SEEDS = range(5)
+
+
+def sphere(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.sum((x - 1.3) ** 2, axis=-1)
+
+
+def ellipsoid(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    d = x.shape[-1]
+    return np.sum(10.0 ** (6.0 * np.arange(d) / (d - 1)) * (x - 1.3) ** 2, axis=-1)
+
+
+def minimise(f: Any, d: int, trials: int, seed: int, **options: Any) -> rlpf.RLPF:
+    opt = rlpf.RLPF([[-5.0, 5.0]] * d, seed=seed, search="lineages", maximize=False, **options)
+    for _ in range(trials // 10):
+        x = opt.ask(10)
+        opt.tell(x, f(x))
+    return opt
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_the_sphere_to_1e_8(seed: int) -> None:
+    opt = minimise(sphere, 5, 2000, seed)
+    assert opt.best[1] < 1e-10
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_an_ill_conditioned_ellipsoid(seed: int) -> None:
+    # cond 1e6: an isotropic step cannot make progress; a learned shape does.
+    opt = minimise(ellipsoid, 5, 6000, seed)
+    assert opt.best[1] < 1e-8
+    paper = rlpf.RLPF.paper([[-5.0, 5.0]] * 5, seed=seed, maximize=False)
+    for _ in range(600):
+        x = paper.ask(10)
+        paper.tell(x, ellipsoid(x))
+    assert opt.best[1] < 1e-6 * paper.best[1]
+
+
+def two_peaks(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    a = np.sum((x - np.array([-2.5, 1.0])) ** 2, axis=-1)
+    b = np.sum((x - np.array([2.5, -1.0])) ** 2, axis=-1)
+    return -np.minimum(a, b)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_two_separated_optima_are_both_kept(seed: int) -> None:
+    opt = rlpf.RLPF([[-5.0, 5.0]] * 2, seed=seed, search="lineages")
+    for _ in range(300):
+        x = opt.ask(10)
+        opt.tell(x, two_peaks(x))
+    found = opt.modes(min_reward=-1e-6, radius=1.0)
+    centres = sorted(tuple(np.round(m.theta, 2)) for m in found)
+    assert centres == [(-2.5, 1.0), (2.5, -1.0)]
+    info = opt.lineages
+    assert info is not None and info["retired"] >= 2
+
+
+def test_runs_are_reproducible_and_restore_exactly() -> None:
+    a = minimise(ellipsoid, 3, 600, 7)
+    b = minimise(ellipsoid, 3, 600, 7)
+    assert a.to_bytes() == b.to_bytes()
+    c = rlpf.RLPF.from_bytes(a.to_bytes())
+    for _ in range(50):
+        x, y = a.ask(4), c.ask(4)
+        np.testing.assert_array_equal(x, y)
+        a.tell(x, ellipsoid(x))
+        c.tell(y, ellipsoid(y))
+    assert a.to_bytes() == c.to_bytes()
+
+
+def test_told_points_never_asked_found_lineages() -> None:
+    opt = rlpf.RLPF([[0.0, 1.0]] * 2, seed=0, search="lineages")
+    opt.tell(np.array([[0.2, 0.2], [0.8, 0.8]]), np.array([1.0, 2.0]))
+    info = opt.lineages
+    assert info is not None and info["founded"] == 2 and info["reward"] == [2.0, 1.0]
+    assert info["sigma"] == [0.2, 0.2]  # SIGMA0 of the width
+    assert rlpf.RLPF([[0.0, 1.0]], seed=0).lineages is None
+
+
+@pytest.mark.parametrize("option", [{"noise_scale": "global"}, {"eps0": 0.1}, {"decay": 0.9}])
+def test_noise_options_do_nothing_with_lineages(option: dict[str, Any]) -> None:
+    name = next(iter(option))
+    with pytest.raises(ValueError, match=f"{name} does nothing with search 'lineages'"):
+        rlpf.RLPF([[0.0, 1.0]], seed=0, search="lineages", **option)
+
+
+def test_the_paper_preset_is_the_paper_configuration() -> None:
+    a = rlpf.RLPF.paper([[-50.0, 50.0]] * 2, seed=3, n_explore=40)
+    b = rlpf.RLPF([[-50.0, 50.0]] * 2, seed=3, n_explore=40, noise_scale="global", sharing=False)
+    for _ in range(200):
+        x, y = a.ask(), b.ask()
+        np.testing.assert_array_equal(x, y)
+        r = float(-np.sum(x**2))
+        a.tell(x, r)
+        b.tell(y, r)
+    assert a.to_bytes() == b.to_bytes()
