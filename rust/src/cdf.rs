@@ -157,6 +157,7 @@ impl Cdf {
     }
 
     /// Rebuilds the block index from the prefix sums (after decoding).
+    #[cfg(any(test, feature = "serde"))]
     pub(crate) fn reindex(&mut self) {
         self.top = self
             .prefix

@@ -234,6 +234,7 @@ impl LocalScales {
     /// links are only ever made (a child at least as good, later; a parent
     /// strictly better; a compressed path to a tip), so no chain can cycle
     /// and `tip` always ends.
+    #[cfg(any(test, feature = "serde"))]
     pub(crate) fn is_consistent(&self, rewards: &[f64], local: bool) -> bool {
         let n = rewards.len();
         let expected = if local { n } else { 0 };

@@ -108,6 +108,7 @@ impl Niches {
     }
 
     /// Whether the table is well formed; used after decoding.
+    #[cfg(any(test, feature = "serde"))]
     pub(crate) fn is_consistent(&self) -> bool {
         // At most half full, so every probe ends; and every key where a probe finds it.
         (self.slots.is_empty() || self.slots.len().is_power_of_two())

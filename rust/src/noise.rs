@@ -141,6 +141,7 @@ impl Noise {
     }
 
     /// Whether the cached λ^k agrees with λ and k; used after decoding.
+    #[cfg(feature = "serde")]
     pub(crate) fn is_consistent(&self) -> bool {
         let (f, exact) = (
             self.cached_factor,

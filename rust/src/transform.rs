@@ -273,11 +273,13 @@ impl Weighting {
 
     /// Whether `r` lies within the observed [min, max]: true of every reward
     /// the weights were computed from; used after decoding.
+    #[cfg(feature = "serde")]
     pub(crate) fn covers(&self, r: f64) -> bool {
         self.count > 0 && self.min <= r && r <= self.max
     }
 
     /// Whether the references are usable; used after decoding.
+    #[cfg(feature = "serde")]
     pub(crate) fn is_consistent(&self) -> bool {
         // β and the reference spread may be +inf in a valid state (a relative β
         // over a subnormal spread; the spread of ±1e308), never NaN or < 0.
