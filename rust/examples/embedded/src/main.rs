@@ -2,7 +2,9 @@
 //!
 //! ```text
 //! cd rust/examples/embedded
-//! RUSTC_BOOTSTRAP=1 cargo run --release -Zbuild-std=core,alloc
+//! export RUSTC=/usr/bin/rustc RUSTC_BOOTSTRAP=1    # Debian's rustc-web, with rust-web-src
+//! /usr/bin/cargo run --release -Zbuild-std=core,alloc                        # with the checkpoint
+//! /usr/bin/cargo run --release -Zbuild-std=core,alloc --no-default-features  # without serde
 //! ```
 //!
 //! A controller on a robot runs Algorithm 1 one trial at a time: ask θ, run the
