@@ -295,15 +295,20 @@ fn main() -> ! {
     let mut theta = [0.0; DIM];
     let mut ticks: u64 = 0;
     for ask in asks.iter_mut() {
+        // The core's share of a trial: ask_into and tell, the reward not counted.
         let t = clock.now();
-        trial(&mut opt, &mut theta);
+        opt.ask_into(&mut theta).expect("theta has length d");
+        ticks += clock.since(t) as u64;
+        let r = reward(&theta);
+        let t = clock.now();
+        opt.tell(&theta, r).expect("an asked θ lies in the bounds");
         ticks += clock.since(t) as u64;
         *ask = theta;
     }
     let loop_peak = HEAP.peak() - base;
     let bound = heap_bound(DIM, CAPACITY);
     let (_, best) = opt.best().expect("trials were told");
-    // Instructions: ticks · 1000 / nop_ticks (the timing itself is in the ticks too).
+    // Instructions: ticks · 1000 / nop_ticks (the two SysTick reads are in the ticks too).
     let per_trial = ticks * 1000 / (nop_ticks.max(1) as u64 * TRIALS as u64);
     hprintln!(
         "loop: told {}, {} particles, {} resamplings, best R = {}",
