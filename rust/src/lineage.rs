@@ -382,7 +382,10 @@ impl Lineages {
                 .iter()
                 .zip(&lin.tip)
                 .enumerate()
-                .map(|(k, (a, b))| ((a - b) / bounds.width(k)).powi(2))
+                .map(|(k, (a, b))| {
+                    let u = (a - b) / bounds.width(k);
+                    u * u
+                })
                 .sum();
             d2 < reach * reach
         };
