@@ -126,6 +126,9 @@ struct Pending {
     lineage: u64,
     // σ at the ask: the step in units of σ is what the shape learns from.
     sigma: f64,
+    // The tip's reward at the ask: a child succeeds against the parent it
+    // was drawn from, even when a sibling of its batch has moved the tip.
+    parent: f64,
     // Whether the bounds changed the step (then only σ learns from it).
     folded: bool,
 }
@@ -245,6 +248,7 @@ impl Lineages {
             key: key(out),
             lineage: lin.id,
             sigma: lin.sigma,
+            parent: lin.reward,
             folded,
         });
         self.zs.extend(self.scratch.iter().copied());
@@ -271,7 +275,7 @@ impl Lineages {
                 .map(|j| (j, p))
         });
         match child {
-            Some((j, p)) => self.update(j, theta, r, p.sigma, p.folded, bounds),
+            Some((j, p)) => self.update(j, theta, r, p, bounds),
             None => self.found(theta, r),
         }
     }
@@ -312,30 +316,22 @@ impl Lineages {
 
     /// A child of lineage `j` told: the success rule, the shape, the tip.
     /// `scratch` holds the child's step y = A·z (in units of σ and width).
-    fn update(
-        &mut self,
-        j: usize,
-        theta: &[f64],
-        r: f64,
-        sigma: f64,
-        folded: bool,
-        bounds: &Bounds,
-    ) {
+    fn update(&mut self, j: usize, theta: &[f64], r: f64, asked: Pending, bounds: &Bounds) {
         let d = theta.len() as f64;
         let (y, work) = (&self.scratch, &mut self.work);
         let lin = &mut self.live[j];
-        let success = r >= lin.reward;
+        let success = r >= asked.parent;
         lin.p_succ = (1.0 - C_P) * lin.p_succ + if success { C_P } else { 0.0 };
         let damp = 1.0 + d / 2.0;
         lin.sigma = (lin.sigma * libm::exp((lin.p_succ - P_TARGET) / (damp * (1.0 - P_TARGET))))
             .min(MAX_SIGMA);
         // The shape learns only from steps the bounds left alone, taken at
         // the σ the tip still has (a batch may have moved it since the ask).
-        let learn = !folded && sigma > 0.0;
-        if success {
-            if learn {
-                lin.learn_success(y, work);
-            }
+        let learn = !asked.folded && asked.sigma > 0.0;
+        if success && learn {
+            lin.learn_success(y, work);
+        }
+        if success && r >= lin.reward {
             if r - lin.reward > TOL_F * libm::fabs(lin.reward) {
                 lin.stalled = 0;
             } else {
@@ -350,7 +346,7 @@ impl Lineages {
             lin.reward = r;
         } else {
             lin.stalled += 1;
-            if learn && lin.ancestors.len() == ANCESTORS && r < lin.ancestors[0] {
+            if !success && learn && lin.ancestors.len() == ANCESTORS && r < lin.ancestors[0] {
                 lin.learn_failure(y, work);
             }
         }
@@ -363,7 +359,7 @@ impl Lineages {
             }
             self.done.push_back((done.tip, done.reward));
             self.retired += 1;
-        } else if success && self.duplicate(j, step, bounds) {
+        } else if success && r >= self.live[j].reward && self.duplicate(j, step, bounds) {
             self.live.swap_remove(j);
             self.retired += 1;
         }
