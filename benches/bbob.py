@@ -38,8 +38,8 @@ Output (``--out``, default benches/results/bbob/):
 - ``raw/<method>_<budget multiplier>.json``: per function, dimension and
   instance, the evaluations at which each target was first hit (null if never),
   the best Δf, the evaluations used and the seconds taken;
-- ``ecdf_<d>D.png`` (all functions) and ``ecdf_<d>D_<group>.png`` per
-  function group;
+- ``figures_<budget multiplier>/ecdf_<d>D.png`` (all functions) and
+  ``ecdf_<d>D_<group>.png`` per function group;
 - ``report_<budget multiplier>.md``: per dimension the ECDF fraction and area
   at the budget per method and group, the fraction of targets hit per
   function, the evaluations to reach 10^−8 on the sphere, and the ratio of
@@ -372,13 +372,25 @@ EXTRA_METHODS: dict[str, Callable[[Problem, int, int], None]] = {
     "rlpf-beta5": rlpf_with(beta=5.0),
     "rlpf-beta100": rlpf_with(beta=100.0),
     "rlpf-beta300": rlpf_with(beta=300.0),
+    "rlpf-nosharing-beta100": rlpf_with(sharing=False, beta=100.0),
     "rlpf-nosharing-beta300": rlpf_with(sharing=False, beta=300.0),
     "rlpf-global": rlpf_with(noise_scale="global"),
     "rlpf-sir": rlpf_with(variant="sir"),
     "rlpf-p0": rlpf_with(p_explore=0.0),
-    "rlpf-eps1": rlpf_with(eps0=0.1),
+    "rlpf-eps0.1": rlpf_with(eps0=0.1),
+    "rlpf-eps2": rlpf_with(eps0=2.0),
+    "rlpf-shift": rlpf_with(transform="shift"),
 }
 ALL_METHODS = {**METHODS, **EXTRA_METHODS}
+# Line styles of the standard methods (others cycle through matplotlib's colours).
+STYLES: dict[str, dict[str, Any]] = {
+    "rlpf": {"color": "C0", "ls": "-", "lw": 2.5},
+    "rlpf-paper": {"color": "C0", "ls": "--", "lw": 1.8},
+    "cmaes-ipop": {"color": "C3", "ls": "-", "lw": 2.5},
+    "cmaes-bipop": {"color": "C1", "ls": "--", "lw": 1.8},
+    "pycma-ipop": {"color": "C2", "ls": ":", "lw": 2.2},
+    "random": {"color": "0.45", "ls": "-", "lw": 1.5},
+}
 LABELS = {
     "rlpf": "rlpf defaults",
     "rlpf-paper": "rlpf paper",
@@ -599,23 +611,22 @@ def plot_ecdf(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7.0, 4.8), dpi=110)
+    fig, ax = plt.subplots(figsize=(9.0, 4.8), dpi=110)
     xmin, xmax = math.log10(1.0 / dim), math.log10(multiplier)
     styles = ["-", "--", "-.", ":"]
-    for k, (method, rows) in enumerate(data.items()):
+    k_other = 0
+    for method, rows in data.items():
+        if method in STYLES:
+            style = STYLES[method]
+        else:
+            style = {"color": f"C{(4 + k_other) % 10}", "ls": styles[(k_other // 6) % 4], "lw": 1.8}
+            k_other += 1
         rt = runtimes(rows)
         # The exact step function: one step at each distinct runtime within the budget.
         steps = np.unique(rt[rt <= multiplier * dim])
         x = np.concatenate([[xmin], np.log10(steps / dim), [xmax]])
         y = ecdf(rt, np.concatenate([[1.0 / 2], steps, [multiplier * dim]]))
-        ax.step(
-            x,
-            y,
-            where="post",
-            lw=2.0,
-            ls=styles[(k // 10) % 4],
-            label=f"{label(method)} ({y[-1]:.2f})",
-        )
+        ax.step(x, y, where="post", **style, label=f"{label(method)} ({y[-1]:.2f})")
     ax.set_xlim(xmin, xmax)
     ax.set_ylim(0.0, 1.0)
     ax.set_xlabel("log10(# f-evaluations / dimension)")
@@ -623,11 +634,19 @@ def plot_ecdf(
     n_f = len({r["function"] for rows in data.values() for r in rows})
     n_i = len({r["instance"] for rows in data.values() for r in rows})
     ax.set_title(
-        f"bbob {title}, {dim}-D: {n_f} functions × {n_i} instances × 51 targets 1e2…1e-8",
+        f"bbob {title}, {dim}-D, budget {multiplier:g}·d\n"
+        f"{n_f} functions × {n_i} instances × 51 targets 1e2…1e-8",
         fontsize=10,
     )
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper left", fontsize=9, title="method (fraction at budget)", title_fontsize=9)
+    ax.legend(
+        loc="upper left",
+        bbox_to_anchor=(1.02, 1.0),
+        fontsize=9,
+        title="method (fraction at budget)",
+        title_fontsize=9,
+        frameon=False,
+    )
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
@@ -647,6 +666,9 @@ def report(
 ) -> str:
     """Figures and the markdown report from every raw file of ``methods`` on disk."""
     all_rows = {m: load_raw(out, m, multiplier) for m in methods}
+    fig_dir = out / f"figures_{multiplier:g}"
+    if figures:
+        fig_dir.mkdir(parents=True, exist_ok=True)
     methods = [m for m in methods if all_rows[m]]
     lines = [
         f"# bbob runtime ECDFs, budget {multiplier:g}·d",
@@ -670,32 +692,36 @@ def report(
         )
         groups = [("all", (f"f{fs_all[0]}–f{fs_all[-1]}", range(1, 25)))] + list(GROUPS.items())
         lines += [f"## d = {dim}", ""]
-        header = "| method | " + " | ".join(f"{g} fraction | {g} area" for g, _ in groups) + " |"
-        lines += [header, "|---|" + "---:|" * (2 * len(groups))]
+        lines += [
+            "ECDF fraction at the budget (area in brackets), per function group:",
+            "",
+            "| method | " + " | ".join(f"{g} f{fr[0]}–f{fr[-1]}" for g, (_, fr) in groups) + " |",
+            "|---|" + "---:|" * len(groups),
+        ]
         for m in present:
             cells = []
             for g, (_, fr) in groups:
                 rows = select(all_rows[m], dim, fr, instances)
                 if not rows:
-                    cells += ["—", "—"]
+                    cells.append("—")
                     continue
                 rt = runtimes(rows)
                 frac = float(ecdf(rt, np.array([multiplier * dim]))[0])
                 area = ecdf_area(rt, dim, multiplier)
                 summary[(m, dim, g)] = (frac, area)
-                cells += [f"{frac:.3f}", f"{area:.3f}"]
+                cells.append(f"{frac:.3f} ({area:.3f})")
             lines.append(f"| {label(m)} | " + " | ".join(cells) + " |")
         lines.append("")
         if figures:
             data = {m: select(all_rows[m], dim, range(1, 25), instances) for m in present}
             plot_ecdf(
-                data, dim, multiplier, f"f{fs_all[0]}–f{fs_all[-1]}", out / f"ecdf_{dim}D.png"
+                data, dim, multiplier, f"f{fs_all[0]}–f{fs_all[-1]}", fig_dir / f"ecdf_{dim}D.png"
             )
-            lines += [f"![ECDF {dim}-D](ecdf_{dim}D.png)", ""]
+            lines += [f"![ECDF {dim}-D]({fig_dir.name}/ecdf_{dim}D.png)", ""]
             for g, (title, fr) in GROUPS.items():
                 data = {m: select(all_rows[m], dim, fr, instances) for m in present}
                 if any(data.values()):
-                    plot_ecdf(data, dim, multiplier, title, out / f"ecdf_{dim}D_{g}.png")
+                    plot_ecdf(data, dim, multiplier, title, fig_dir / f"ecdf_{dim}D_{g}.png")
         # Per function: the fraction of targets hit (mean over instances).
         lines += [
             f"Fraction of the 51 targets hit within {multiplier:g}·d, per function "
@@ -742,7 +768,12 @@ def report(
             lines += [
                 f"## Ratio {label(m)} / {label(ref)} (ECDF fraction at {multiplier:g}·d)",
                 "",
-                "| d | " + " | ".join(group_names) + " |",
+                "| d | "
+                + " | ".join(
+                    f"{g} f{GROUPS[g][1][0]}–f{GROUPS[g][1][-1]}" if g in GROUPS else g
+                    for g in group_names
+                )
+                + " |",
                 "|---|" + "---:|" * len(group_names),
             ]
             for d in dims:
@@ -850,6 +881,7 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="rebuild figures and report from the raw files, run nothing",
     )
+    ap.add_argument("--no-figures", action="store_true", help="tables only (for sweeps)")
     ap.add_argument(
         "--coco-data",
         action="store_true",
@@ -891,7 +923,9 @@ def main(argv: list[str] | None = None) -> int:
         )
         print(f"total wall time {time.perf_counter() - t0:.1f} s", flush=True)
     shown = [m for m in ALL_METHODS if m in METHODS or m in methods]
-    text = report(args.out, shown, dims, instances, args.budget_multiplier)
+    text = report(
+        args.out, shown, dims, instances, args.budget_multiplier, figures=not args.no_figures
+    )
     print(text)
     if args.cocopp:
         run_cocopp(args.out, methods)

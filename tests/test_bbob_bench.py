@@ -71,7 +71,7 @@ def test_output_files(tiny_run):
             assert r["first_hits"][: len(hits)] == hits
             assert r["best_delta_f"] >= 0.0
     for name in ["ecdf_2D.png"] + [f"ecdf_2D_{g}.png" for g in ("separable", "multi")]:
-        assert (out / name).stat().st_size > 10_000
+        assert (out / "figures_100" / name).stat().st_size > 10_000
     report = (out / "report_100.md").read_text()
     assert "## d = 2" in report and "Sphere (f1)" in report and "Ratio rlpf defaults" in report
 
