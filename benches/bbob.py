@@ -31,13 +31,14 @@ readable.
 
 Run:  python benches/bbob.py [--methods rlpf,cmaes-ipop] [--dims 2,5] [--functions 1-24]
                              [--instances 1-3] [--budget-multiplier 1000] [--jobs 1]
-                             [--quick] [--report-only] [--coco-data] [--out DIR]
+                             [--seed 0] [--quick] [--report-only] [--no-figures]
+                             [--coco-data] [--cocopp] [--out DIR]
 
 Output (``--out``, default benches/results/bbob/):
 
 - ``raw/<method>_<budget multiplier>.json``: per function, dimension and
   instance, the evaluations at which each target was first hit (null if never),
-  the best Δf, the evaluations used and the seconds taken;
+  the best Δf, the evaluations used and the CPU seconds taken;
 - ``figures_<budget multiplier>/ecdf_<d>D.png`` (all functions) and
   ``ecdf_<d>D_<group>.png`` per function group;
 - ``report_<budget multiplier>.md``: per dimension the ECDF fraction and area
@@ -898,6 +899,8 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("--coco-data logs from one process: use --jobs 1")
     if args.quick:
         args.dims, args.instances, args.budget_multiplier = "2,5", "1", 100.0
+        if args.out == DEFAULT_OUT:  # keep smoke runs out of the committed results
+            args.out = DEFAULT_OUT / "quick"
     methods = [m for m in args.methods.split(",") if m]
     unknown = [m for m in methods if m not in ALL_METHODS]
     if unknown:
