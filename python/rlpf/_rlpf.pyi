@@ -2,13 +2,18 @@
 
 from collections.abc import Callable
 from os import PathLike
-from typing import Literal, overload
+from typing import Any, Literal, final, overload
 
 import numpy as np
 import numpy.typing as npt
 
+__all__ = ["RLPF", "Mode", "CheckpointError", "DEFAULTS", "__version__", "FORMAT_VERSION"]
+
 __version__: str
 FORMAT_VERSION: int
+DEFAULTS: dict[str, object]
+
+class CheckpointError(ValueError): ...
 
 _Schedule = (
     float
@@ -21,7 +26,11 @@ _Schedule = (
 # Strings are validated at run time: "identity", "shift", "power", "exp".
 _Transform = str | Callable[[float], float]
 _Path = str | PathLike[str]
+# typeshed's "Any trick": the value may also be None (here: before the first tell),
+# but a caller who knows it is not need not prove it to the type checker.
+_MaybeNone = Any
 
+@final
 class Mode:
     @property
     def theta(self) -> npt.NDArray[np.float64]: ...
@@ -34,17 +43,19 @@ class Mode:
     @property
     def index(self) -> int: ...
 
+@final
 class RLPF:
-    def __init__(
-        self,
+    # The compiled class is built by __new__ (it has no __init__ of its own).
+    def __new__(
+        cls,
         bounds: npt.ArrayLike,
         *,
         seed: int | None = None,
         n_explore: int | None = None,
-        p_explore: _Schedule | None = None,
+        p_explore: _Schedule = 0.02,
         eps0: npt.ArrayLike | None = None,
         decay: float | None = None,
-        transform: _Transform | None = None,
+        transform: _Transform = "exp",
         beta: float = 20.0,
         relative_beta: bool = True,
         power: float = 2.0,
@@ -55,9 +66,21 @@ class RLPF:
         boundary: str = "reflect",
         noise: str = "gaussian",
         noise_scale: str = "local",
+        search: str = "particles",
         sharing: bool = True,
         maximize: bool = True,
-    ) -> None: ...
+    ) -> RLPF: ...
+    @classmethod
+    def paper(
+        cls,
+        bounds: npt.ArrayLike,
+        *,
+        seed: int | None = None,
+        n_explore: int | None = None,
+        maximize: bool | None = None,
+    ) -> RLPF: ...
+    @property
+    def lineages(self) -> dict[str, Any] | None: ...
     @overload
     def ask(self, n: None = None) -> npt.NDArray[np.float64]: ...
     @overload
@@ -83,14 +106,21 @@ class RLPF:
     @property
     def weights(self) -> npt.NDArray[np.float64]: ...
     @property
-    def best(self) -> tuple[npt.NDArray[np.float64], float] | None: ...
+    def best(self) -> tuple[npt.NDArray[np.float64], float] | _MaybeNone: ...
     @property
     def resamplings(self) -> int: ...
+    @property
+    def p_explore(self) -> _Schedule: ...
+    @property
+    def transform(self) -> _Transform: ...
     @property
     def scales(self) -> npt.NDArray[np.float64]: ...
     def modes(
         self, *, min_reward: float | str | None = None, radius: float | None = None
     ) -> list[Mode]: ...
+    def copy(self) -> RLPF: ...
+    def __copy__(self) -> RLPF: ...
+    def __deepcopy__(self, memo: object) -> RLPF: ...
     def to_bytes(self) -> bytes: ...
     @classmethod
     def from_bytes(

@@ -10,7 +10,7 @@ and on a cluster; only ``ray.init`` changes::
     # ray.init(address="ray://head-node:10001")  # or a multi-machine cluster
     reward = rlpf.rl.EpisodeReturn("CartPole-v1", seeds="per_theta")
     with RayExecutor(actors=True) as ex:         # one warm environment per worker
-        res = rlpf.optimize(reward, reward.bounds(), 2000, executor=ex, seed=0)
+        res = rlpf.optimize(reward, reward.bounds(), 500, executor=ex, seed=0)
 
 Each submitted call runs as a Ray task (default) or on one of
 ``max_workers`` actors (``actors=True``). A task unpickles the function on
@@ -34,7 +34,7 @@ try:
 except ImportError as exc:  # pragma: no cover - exercised only without the extra
     raise ImportError("rlpf.ray needs Ray: pip install 'rlpf[ray]'") from exc
 
-from .optimize import _positive_int
+from ._checks import positive_int
 
 __all__ = ["RayExecutor"]
 
@@ -83,6 +83,9 @@ class _RayFuture(Future[Any]):
 class RayExecutor(Executor):
     """A ``concurrent.futures.Executor`` that runs calls as Ray tasks or on Ray actors.
 
+    Ray must be initialised (``ray.init(...)``) before, or it is started
+    locally. ``shutdown`` kills the actors; it never shuts Ray down.
+
     Parameters
     ----------
     max_workers:
@@ -98,9 +101,6 @@ class RayExecutor(Executor):
     options:
         More Ray options for the tasks or actors (``num_gpus``,
         ``resources``, ``runtime_env``, ...).
-
-    Ray must be initialised (``ray.init(...)``) before, or it is started
-    locally. ``shutdown`` kills the actors; it never shuts Ray down.
     """
 
     def __init__(
@@ -119,7 +119,7 @@ class RayExecutor(Executor):
             cpus = float(ray.cluster_resources().get("CPU", 1.0))
             self.max_workers = max(1, int(cpus // num_cpus))
         else:
-            self.max_workers = _positive_int(max_workers, "max_workers")
+            self.max_workers = positive_int(max_workers, "max_workers")
         self.actors = bool(actors)
         self._options = {"num_cpus": num_cpus, **(options or {})}
         self._lock = threading.Lock()

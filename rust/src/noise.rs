@@ -141,6 +141,7 @@ impl Noise {
     }
 
     /// Whether the cached λ^k agrees with λ and k; used after decoding.
+    #[cfg(feature = "serde")]
     pub(crate) fn is_consistent(&self) -> bool {
         let (f, exact) = (
             self.cached_factor,
@@ -195,7 +196,7 @@ impl Noise {
 }
 
 /// Folds x into [lo, hi] by mirroring at both ends (period 2·(hi − lo)).
-fn reflect(x: f64, lo: f64, hi: f64) -> f64 {
+pub(crate) fn reflect(x: f64, lo: f64, hi: f64) -> f64 {
     let w = hi - lo;
     let y = libm::fmod(x - lo, 2.0 * w);
     let y = if y < 0.0 { y + 2.0 * w } else { y };
