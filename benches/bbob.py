@@ -362,6 +362,7 @@ def pycma_ipop(problem: Problem, budget: int, seed: int) -> None:
 METHODS: dict[str, Callable[[Problem, int, int], None]] = {
     "rlpf": rlpf_defaults,
     "rlpf-paper": rlpf_paper,
+    "rlpf-lineages": rlpf_with(search="lineages"),
     "cmaes-ipop": cmaes_ipop,
     "cmaes-bipop": cmaes_bipop,
     "pycma-ipop": pycma_ipop,
@@ -387,6 +388,7 @@ ALL_METHODS = {**METHODS, **EXTRA_METHODS}
 STYLES: dict[str, dict[str, Any]] = {
     "rlpf": {"color": "C0", "ls": "-", "lw": 2.5},
     "rlpf-paper": {"color": "C0", "ls": "--", "lw": 1.8},
+    "rlpf-lineages": {"color": "C4", "ls": "-", "lw": 2.5},
     "cmaes-ipop": {"color": "C3", "ls": "-", "lw": 2.5},
     "cmaes-bipop": {"color": "C1", "ls": "--", "lw": 1.8},
     "pycma-ipop": {"color": "C2", "ls": ":", "lw": 2.2},
@@ -395,6 +397,7 @@ STYLES: dict[str, dict[str, Any]] = {
 LABELS = {
     "rlpf": "rlpf defaults",
     "rlpf-paper": "rlpf paper",
+    "rlpf-lineages": "rlpf search='lineages'",
     "cmaes-ipop": "CMA-ES IPOP (cmaes)",
     "cmaes-bipop": "CMA-ES BIPOP (cmaes)",
     "pycma-ipop": "CMA-ES IPOP (pycma)",
