@@ -229,14 +229,15 @@ def rlpf_paper(problem: Problem, budget: int, seed: int) -> None:
     _ask_tell(opt, problem, 10)
 
 
-def rlpf_with(**options: Any) -> Callable[[Problem, int, int], None]:
-    """A method: rlpf with these options (``EXTRA_METHODS["x"] = rlpf_with(beta=100)``)."""
+def rlpf_with(batch: int = 10, **options: Any) -> Callable[[Problem, int, int], None]:
+    """A method: rlpf with these options (``EXTRA_METHODS["x"] = rlpf_with(beta=100)``),
+    asked and told in batches of ``batch``."""
 
     def run(problem: Problem, budget: int, seed: int) -> None:
         opt = rlpf.RLPF(problem.bounds, seed=seed, maximize=False, **options)
-        _ask_tell(opt, problem, 10)
+        _ask_tell(opt, problem, batch)
 
-    run.__doc__ = f"rlpf with {options}, in batches of 10."
+    run.__doc__ = f"rlpf with {options}, in batches of {batch}."
     return run
 
 
@@ -363,6 +364,7 @@ METHODS: dict[str, Callable[[Problem, int, int], None]] = {
     "rlpf": rlpf_defaults,
     "rlpf-paper": rlpf_paper,
     "rlpf-lineages": rlpf_with(search="lineages"),
+    "rlpf-lineages-1": rlpf_with(batch=1, search="lineages"),
     "cmaes-ipop": cmaes_ipop,
     "cmaes-bipop": cmaes_bipop,
     "pycma-ipop": pycma_ipop,
@@ -389,6 +391,7 @@ STYLES: dict[str, dict[str, Any]] = {
     "rlpf": {"color": "C0", "ls": "-", "lw": 2.5},
     "rlpf-paper": {"color": "C0", "ls": "--", "lw": 1.8},
     "rlpf-lineages": {"color": "C4", "ls": "-", "lw": 2.5},
+    "rlpf-lineages-1": {"color": "C4", "ls": ":", "lw": 2.2},
     "cmaes-ipop": {"color": "C3", "ls": "-", "lw": 2.5},
     "cmaes-bipop": {"color": "C1", "ls": "--", "lw": 1.8},
     "pycma-ipop": {"color": "C2", "ls": ":", "lw": 2.2},
@@ -398,6 +401,7 @@ LABELS = {
     "rlpf": "rlpf defaults",
     "rlpf-paper": "rlpf paper",
     "rlpf-lineages": "rlpf search='lineages'",
+    "rlpf-lineages-1": "rlpf search='lineages', one trial per ask",
     "cmaes-ipop": "CMA-ES IPOP (cmaes)",
     "cmaes-bipop": "CMA-ES BIPOP (cmaes)",
     "pycma-ipop": "CMA-ES IPOP (pycma)",

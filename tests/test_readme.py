@@ -130,3 +130,9 @@ def test_readme_vector_episodes() -> None:
     ns, printed = run_block("vectorized=True, seed=0)")
     assert printed == ["96 98.7"]
     assert ns["ret"].vector is True
+
+
+def test_readme_lineage_search() -> None:
+    ns, printed = run_block('search="lineages"')
+    assert printed == ["True True"]
+    assert ns["opt"].best[1] < 1e-8
