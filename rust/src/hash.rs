@@ -15,6 +15,26 @@ pub(crate) fn fnv1a(words: impl IntoIterator<Item = u64>) -> u64 {
         .fold(OFFSET, |h, w| (h ^ w).wrapping_mul(PRIME))
 }
 
+/// The key of an ask: FNV-1a over the bits of θ, so that an ask and the tell
+/// of the same θ hash alike.
+#[inline]
+pub(crate) fn theta_key(theta: &[f64]) -> u64 {
+    fnv1a(theta.iter().map(|x| x.to_bits()))
+}
+
+/// The position of the open ask `is` matches: the newest first (a single
+/// ask/tell loop tells it), then from the oldest (a batch told in order), so
+/// both cases cost O(1) whatever asks were never told.
+pub(crate) fn find_open<T>(
+    pending: &alloc::collections::VecDeque<T>,
+    is: impl Fn(&T) -> bool,
+) -> Option<usize> {
+    match pending.back() {
+        Some(p) if is(p) => Some(pending.len() - 1),
+        _ => pending.iter().position(is),
+    }
+}
+
 /// FNV-1a over bytes, the standard 64-bit form.
 #[cfg(feature = "serde")]
 pub(crate) fn fnv1a_bytes(bytes: &[u8]) -> u64 {

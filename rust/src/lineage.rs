@@ -157,10 +157,7 @@ pub(crate) struct Lineages {
     work: Vec<f64>,
 }
 
-/// FNV-1a over the bits of θ: asks and tells of one θ hash alike.
-fn key(theta: &[f64]) -> u64 {
-    crate::hash::fnv1a(theta.iter().map(|x| x.to_bits()))
-}
+use crate::hash::theta_key as key;
 
 /// The log-rank weight of rank i (0-based) among `n` ranked tips.
 fn rank_weight(i: usize, n: usize) -> f64 {
@@ -259,12 +256,7 @@ impl Lineages {
     pub(crate) fn told(&mut self, theta: &[f64], r: f64, bounds: &Bounds) {
         let d = theta.len();
         let k = key(theta);
-        let last = self.pending.len().wrapping_sub(1);
-        let found = if self.pending.back().is_some_and(|p| p.key == k) {
-            Some(last)
-        } else {
-            self.pending.iter().position(|p| p.key == k)
-        };
+        let found = crate::hash::find_open(&self.pending, |p| p.key == k);
         let child = found.and_then(|i| {
             let p = self.pending.remove(i)?;
             self.scratch.clear();

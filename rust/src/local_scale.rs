@@ -108,10 +108,7 @@ impl PartialEq for LocalScales {
     }
 }
 
-/// FNV-1a over the bits of θ: asks and tells of one θ hash alike.
-fn key(theta: &[f64]) -> u64 {
-    crate::hash::fnv1a(theta.iter().map(|x| x.to_bits()))
-}
+use crate::hash::theta_key as key;
 
 impl LocalScales {
     /// The scale of particle `i`.
@@ -169,14 +166,7 @@ impl LocalScales {
     /// appends the child's. `rewards` are the particles' rewards (maximised).
     pub(crate) fn told(&mut self, theta: &[f64], reward: f64, rewards: &[f64]) {
         let k = key(theta);
-        // A single ask/tell loop tells the newest open ask, a batch in order the
-        // oldest: both are found at once, whatever asks were never told.
-        let last = self.pending.len().wrapping_sub(1);
-        let found = if self.pending.back().is_some_and(|p| p.key == k) {
-            Some(last)
-        } else {
-            self.pending.iter().position(|p| p.key == k)
-        };
+        let found = crate::hash::find_open(&self.pending, |p| p.key == k);
         // A quarter of the failing children defer to their parent: picking one
         // continues the parent's lineage, which concentrates effort on refining
         // it. The coin is the top two bits of θ's hash, so a tell draws no
