@@ -18,7 +18,7 @@ use std::time::{Duration, Instant};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
-use rlpf::{Cdf, Config, NoiseScale, Rlpf};
+use rlpf::{Cdf, Config, Rlpf, Search};
 
 const SIZES: [usize; 4] = [1_000, 10_000, 100_000, 1_000_000];
 // Pre-drawn uniforms, cycled through so the branch predictor cannot learn one z.
@@ -115,14 +115,17 @@ fn sphere(theta: &[f64]) -> f64 {
 
 /// An optimiser on [-5, 5]^d holding exactly n particles: n − 64 uniform
 /// random θ told in one batch, then 64 ordinary ask/tell trials so that the
-/// initial exploration phase (L = 10·d asks) is over. `paper`: the paper's
-/// global noise schedule without sharing, instead of the defaults.
-fn prepared(d: usize, n: usize, paper: bool) -> Rlpf {
+/// initial exploration phase (L = 10·d asks) is over. `kind`: the defaults,
+/// the paper's configuration (`Config::paper`), or the lineage search.
+fn prepared(d: usize, n: usize, kind: &str) -> Rlpf {
     const WARM: usize = 64;
-    let mut cfg = Config::new(&vec![(-5.0, 5.0); d]).unwrap().seed(4);
-    if paper {
-        cfg = cfg.noise_scale(NoiseScale::Global).sharing(false);
+    let bounds = vec![(-5.0, 5.0); d];
+    let cfg = match kind {
+        "paper" => Config::paper(&bounds).unwrap(),
+        "lineages" => Config::new(&bounds).unwrap().search(Search::Lineages),
+        _ => Config::new(&bounds).unwrap(),
     }
+    .seed(4);
     let mut opt = Rlpf::new(cfg).unwrap();
     let mut r = rng(5);
     let m = n - WARM;
@@ -143,7 +146,14 @@ fn prepared(d: usize, n: usize, paper: bool) -> Rlpf {
 fn ask_tell(c: &mut Criterion) {
     let mut group = c.benchmark_group("ask_tell");
     group.throughput(Throughput::Elements(1));
-    for (d, paper) in [(2, false), (2, true), (10, false), (10, true)] {
+    for (d, kind) in [
+        (2, "defaults"),
+        (2, "paper"),
+        (2, "lineages"),
+        (10, "defaults"),
+        (10, "paper"),
+        (10, "lineages"),
+    ] {
         for n in SIZES {
             // Built on first use, so a filtered run prepares only what it measures.
             let mut base = None;
@@ -156,9 +166,12 @@ fn ask_tell(c: &mut Criterion) {
             // reallocates, a cost amortised over n pushes in a real run),
             // are outside the timing.
             let chunk = (n / 20) as u64;
-            let name = format!("d{d}{}", if paper { "-paper" } else { "" });
+            let name = match kind {
+                "defaults" => format!("d{d}"),
+                _ => format!("d{d}-{kind}"),
+            };
             group.bench_function(BenchmarkId::new(name, n), |b| {
-                let base: &Rlpf = base.get_or_insert_with(|| prepared(d, n, paper));
+                let base: &Rlpf = base.get_or_insert_with(|| prepared(d, n, kind));
                 b.iter_custom(|iters| {
                     let mut theta = vec![0.0; d];
                     let mut left = iters;
