@@ -72,6 +72,6 @@ pub use noise::{Boundary, Noise, NoiseKind};
 pub use particles::{Particle, ParticleSet};
 pub use resample::Resampling;
 pub use rlpf::config;
-pub use rlpf::{Config, Rlpf, Variant};
+pub use rlpf::{Config, Rlpf, Variant, MAX_COUNT};
 pub use schedule::Schedule;
 pub use transform::Transform;

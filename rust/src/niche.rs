@@ -157,6 +157,26 @@ impl Niches {
         }
     }
 
+    /// Whether this table holds the same cells with the same counts as
+    /// `other`, whatever the layout of either; used after decoding.
+    #[cfg(feature = "serde")]
+    pub(crate) fn same_counts(&self, other: &Niches) -> bool {
+        self.occupied == other.occupied
+            && self
+                .slots
+                .iter()
+                .all(|&(key, count)| key == EMPTY || count > 0 && other.count(key) == count)
+    }
+
+    /// Sets the count of the cell `key` (which must be occupied), for tests
+    /// that forge a checkpoint.
+    #[cfg(all(test, feature = "serde"))]
+    pub(crate) fn set_count(&mut self, key: u64, count: u32) {
+        let i = self.slot(key);
+        assert_eq!(self.slots[i].0, key);
+        self.slots[i].1 = count;
+    }
+
     /// Whether the table is well formed; used after decoding.
     #[cfg(any(test, feature = "serde"))]
     pub(crate) fn is_consistent(&self) -> bool {

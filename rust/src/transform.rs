@@ -308,6 +308,80 @@ impl Weighting {
                 && self.spread_ref >= 0.0
     }
 
+    /// Whether the statistics and references are ones that observing
+    /// `weighted` (the rewards the weights come from, in order) since the
+    /// last reset could have left, `told` rewards in all; used after
+    /// decoding. Min, max and count are those of the rewards; each reference
+    /// satisfies the relation its last rebase and every later non-stale
+    /// observation keep (no rebuild is due).
+    #[cfg(feature = "serde")]
+    pub(crate) fn is_reachable(&self, weighted: &[f64], told: u64) -> bool {
+        let fresh = Weighting::new(self.transform);
+        if self.transform == Transform::External {
+            // The caller's weights: only the count is used, and the
+            // statistics are never reset by a resampling.
+            return told == self.count as u64
+                && (self.count > 0 || *self == fresh)
+                && (self.reference, self.beta, self.spread_ref) == (0.0, 0.0, 0.0);
+        }
+        if weighted.len() != self.count {
+            return false;
+        }
+        if self.count == 0 {
+            return *self == fresh;
+        }
+        let min = weighted.iter().copied().fold(f64::INFINITY, f64::min);
+        let max = weighted.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        if !(self.min == min && self.max == max) {
+            return false;
+        }
+        let (reference, beta, spread_ref) = (self.reference, self.beta, self.spread_ref);
+        match self.transform {
+            Transform::Identity | Transform::External => {
+                (reference, beta, spread_ref) == (0.0, 0.0, 0.0)
+            }
+            // r₀ is the maximum at the first observation after a reset: the
+            // first reward, or the copies' common effective reward.
+            Transform::Shift => reference == weighted[0] && (beta, spread_ref) == (0.0, 0.0),
+            // m̃ = 0 while every reward is >= 0; below 0 a rebase puts it under the minimum.
+            Transform::Power { .. } => {
+                (beta, spread_ref) == (0.0, 0.0)
+                    && if min >= 0.0 {
+                        reference == 0.0
+                    } else {
+                        reference <= min
+                    }
+            }
+            Transform::Exp {
+                beta: given,
+                relative,
+            } => {
+                let spread = self.spread();
+                let beta_ok = if !relative {
+                    beta == given
+                } else if spread_ref > 0.0 {
+                    beta == given / spread_ref
+                } else {
+                    beta == 0.0
+                };
+                // M̃ was the maximum at the last rebase; spreads only grow
+                // since, and by at most a factor 2 with a relative β.
+                beta_ok
+                    && min <= reference
+                    && reference <= max
+                    && spread_ref <= spread
+                    && !(relative && spread > 2.0 * spread_ref)
+                    && !(beta * (max - reference) > REBASE_EXP)
+            }
+        }
+    }
+
+    /// The count and the reference, for tests that forge a checkpoint.
+    #[cfg(all(test, feature = "serde"))]
+    pub(crate) fn count_and_reference_mut(&mut self) -> (&mut usize, &mut f64) {
+        (&mut self.count, &mut self.reference)
+    }
+
     /// Checks that reward `r` (of particle `index`) gets a weight that is finite and > 0.
     pub(crate) fn check(&self, index: Option<usize>, r: f64) -> Result<()> {
         let w = self.weight(r);

@@ -4,7 +4,7 @@
 use alloc::vec::Vec;
 use rand::RngExt;
 
-use super::{check_len, Rlpf};
+use super::{check_count, check_len, Rlpf};
 use crate::error::{Error, Result};
 use crate::schedule::{check_probability, Schedule};
 use crate::Variant;
@@ -16,6 +16,7 @@ impl Rlpf {
     pub fn ask_into(&mut self, theta: &mut [f64]) -> Result<()> {
         self.builtin_schedule("ask_into_with")?;
         check_len("theta", theta.len(), self.dim())?;
+        check_count("more asks", self.trials, 1)?;
         let p = self
             .config
             .schedule
@@ -28,6 +29,7 @@ impl Rlpf {
     pub fn ask_into_with(&mut self, theta: &mut [f64], p_explore: f64) -> Result<()> {
         check_probability("p_explore", p_explore)?;
         check_len("theta", theta.len(), self.dim())?;
+        check_count("more asks", self.trials, 1)?;
         self.step(theta, p_explore);
         Ok(())
     }
@@ -114,6 +116,7 @@ impl Rlpf {
     fn batch(&mut self, thetas: &mut [f64], m: usize, p: impl Fn(usize) -> f64) -> Result<()> {
         let d = self.dim();
         check_len("thetas", thetas.len(), m.saturating_mul(d))?;
+        check_count("more asks", self.trials, m)?;
         let resampling = match self.config.variant {
             Variant::Sir { resampling, .. } if !self.particles.is_empty() => resampling,
             _ => {

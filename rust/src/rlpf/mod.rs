@@ -257,6 +257,22 @@ impl Rlpf {
     }
 }
 
+/// The most asks, and the most tells, one optimiser takes: 2^62, which
+/// would take millennia. A call that would pass it is refused, so every
+/// counter a valid call leaves is one a checkpoint may hold.
+pub const MAX_COUNT: u64 = 1 << 62;
+
+/// Refuses `m` more asks or tells (`what`) beyond [`MAX_COUNT`].
+fn check_count(what: &'static str, count: u64, m: usize) -> Result<()> {
+    match count.checked_add(m as u64) {
+        Some(total) if total <= MAX_COUNT => Ok(()),
+        _ => Err(Error::Unsupported {
+            what,
+            needs: "a new optimiser (at most 2^62 in all)",
+        }),
+    }
+}
+
 fn check_len(what: &'static str, got: usize, expected: usize) -> Result<()> {
     if got == expected {
         Ok(())

@@ -6,7 +6,7 @@
 //! weight that would not be finite and > 0; `commit` applies it and cannot
 //! fail. A refused tell therefore changes nothing.
 
-use super::{check_len, shared, Best, Rlpf};
+use super::{check_count, check_len, shared, Best, Rlpf};
 use crate::error::{Error, Result};
 use crate::niche::Niches;
 use crate::transform::{Transform, Weighting};
@@ -132,6 +132,7 @@ impl Rlpf {
             });
         }
         self.check_inputs(thetas, rewards, batch)?;
+        check_count("more tells", self.told, rewards.len())?;
         if let Some(w) = weights {
             check_len("weights", w.len(), rewards.len())?;
         }
