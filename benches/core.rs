@@ -7,6 +7,9 @@
 //! - `ask_tell`: one `ask_into` + `tell` on an optimiser holding n particles,
 //!   d = 2 and d = 10, with the defaults (IDs `d2/n`, `d10/n`) and with the
 //!   paper's global noise schedule and no sharing (`d2-paper/n`, `d10-paper/n`);
+//! - `modes/d50`: `modes()` at d = 50 over 2·10^3, 2·10^4 and 2·10^5
+//!   particles of a run on the sphere (the approximate search of high
+//!   dimensions beyond 4096 particles).
 //! - `modes`: one `modes()` over 2·10^4 and 2·10^5 particles of a run on
 //!   Himmelblau's function (d = 2).
 //!
@@ -209,6 +212,33 @@ fn modes(c: &mut Criterion) {
     group.finish();
 }
 
+/// `modes()` at d = 50 over the particles of a run on the sphere: beyond
+/// [`rlpf::modes::EXACT_LEN`] particles the approximate search (random
+/// projections) answers, below it the exact k-d tree.
+fn modes_high_dim(c: &mut Criterion) {
+    const D: usize = 50;
+    let mut group = c.benchmark_group("modes");
+    group.sample_size(10);
+    for n in [2_000, 20_000, 200_000] {
+        let mut opt = None;
+        group.bench_function(BenchmarkId::new("d50", n), |b| {
+            let opt: &Rlpf = opt.get_or_insert_with(|| {
+                let cfg = Config::new(&vec![(-5.0, 5.0); D]).unwrap().seed(2);
+                let mut opt = Rlpf::new(cfg).unwrap();
+                let mut thetas = vec![0.0; D * 1000];
+                for _ in 0..n / 1000 {
+                    opt.ask_batch_into(&mut thetas, 1000).unwrap();
+                    let rewards: Vec<f64> = thetas.chunks_exact(D).map(sphere).collect();
+                    opt.tell_batch(&thetas, &rewards).unwrap();
+                }
+                opt
+            });
+            b.iter(|| black_box(opt.modes(None, None).unwrap()));
+        });
+    }
+    group.finish();
+}
+
 fn config() -> Criterion {
     Criterion::default()
         .warm_up_time(Duration::from_secs(1))
@@ -219,6 +249,6 @@ fn config() -> Criterion {
 criterion_group! {
     name = benches;
     config = config();
-    targets = cdf_append, cdf_invert, ask_tell, modes
+    targets = cdf_append, cdf_invert, ask_tell, modes, modes_high_dim
 }
 criterion_main!(benches);

@@ -19,9 +19,25 @@
 //!
 //! Modes below `min_reward` are dropped, and a mode closer than `radius` to
 //! a better one is merged into it. No new trial is evaluated: the test uses
-//! only the particles already told. Nearest-better and nearest-neighbour
-//! queries go through a k-d tree whose nodes keep the best rank below them,
-//! so the whole clustering is O(n log n) for the usual sets.
+//! only the particles already told.
+//!
+//! # Cost, and the approximation in high dimension
+//! In up to [`EXACT_DIM`] dimensions, or below [`EXACT_LEN`] particles,
+//! nearest-better and nearest-neighbour queries are exact, through a k-d
+//! tree whose nodes keep the best rank below them: O(n log n) for the usual
+//! sets. A k-d tree degrades to a linear scan per query in high dimension
+//! (O(n²) in all), so there the queries are approximate: each particle's
+//! nearest better is the nearest among the [`CANDIDATES`] better particles
+//! closest to it along each of [`PROJECTIONS`] fixed random directions
+//! (random projections, as in locality-sensitive hashing), and likewise its
+//! nearest neighbour. That is O(n·(log n + d·PROJECTIONS·CANDIDATES)). A
+//! found neighbour is never nearer than the true one, only sometimes
+//! farther; the measured effect on the edges and the modes is in the README
+//! ("Reliability") and in the tests here. The directions are fixed, so the
+//! answer is deterministic.
+//!
+//! [`Rlpf::modes_until`] checks a caller's `stop` every few hundred
+//! particles, so a long call can be interrupted.
 //!
 //! # Example
 //! ```
@@ -78,6 +94,213 @@ pub struct Mode {
 
 const LEAF: usize = 8;
 const NONE: u32 = u32::MAX;
+
+/// Up to this dimension the queries are exact (a k-d tree).
+pub const EXACT_DIM: usize = 8;
+/// Below this many particles the queries are exact in any dimension.
+pub const EXACT_LEN: usize = 4096;
+/// Random directions of the approximate search.
+pub const PROJECTIONS: usize = 16;
+/// Candidates taken on each side of a particle along each direction.
+pub const CANDIDATES: usize = 6;
+// Hops along the found candidate's own nearest-better chain.
+const CHAIN: usize = 4;
+// `stop` is asked after every this many particles.
+const STOP_EVERY: usize = 256;
+
+/// How the nearest-better and nearest-neighbour queries are answered.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Search {
+    Exact,
+    Projected,
+}
+
+/// Inserted positions 0..n, with the nearest inserted one on either side of
+/// a position in O(n/4096 + 64) at worst: a bitset and a bitset of its
+/// non-empty words.
+struct Marks {
+    bits: Vec<u64>,
+    words: Vec<u64>,
+}
+
+impl Marks {
+    fn new(n: usize) -> Self {
+        let w = n.div_ceil(64);
+        Marks {
+            bits: vec![0; w],
+            words: vec![0; w.div_ceil(64)],
+        }
+    }
+
+    fn insert(&mut self, pos: usize) {
+        self.bits[pos / 64] |= 1 << (pos % 64);
+        self.words[pos / 4096] |= 1 << ((pos / 64) % 64);
+    }
+
+    /// The largest marked position below `pos`.
+    fn prev(&self, pos: usize) -> Option<usize> {
+        let (w, b) = (pos / 64, pos % 64);
+        let below = self.bits[w] & ((1u64 << b) - 1);
+        if below != 0 {
+            return Some(w * 64 + 63 - below.leading_zeros() as usize);
+        }
+        // The last non-empty word before w.
+        let (s, t) = (w / 64, w % 64);
+        let mut word = self.words[s] & ((1u64 << t) - 1);
+        let mut s = s;
+        while word == 0 {
+            if s == 0 {
+                return None;
+            }
+            s -= 1;
+            word = self.words[s];
+        }
+        let w = s * 64 + 63 - word.leading_zeros() as usize;
+        Some(w * 64 + 63 - self.bits[w].leading_zeros() as usize)
+    }
+
+    /// The smallest marked position above `pos`.
+    fn next(&self, pos: usize) -> Option<usize> {
+        let (w, b) = (pos / 64, pos % 64);
+        let above = if b == 63 {
+            0
+        } else {
+            self.bits[w] & (!0u64 << (b + 1))
+        };
+        if above != 0 {
+            return Some(w * 64 + above.trailing_zeros() as usize);
+        }
+        let (s, t) = (w / 64, w % 64);
+        let mut word = if t == 63 {
+            0
+        } else {
+            self.words[s] & (!0u64 << (t + 1))
+        };
+        let mut s = s;
+        while word == 0 {
+            s += 1;
+            if s >= self.words.len() {
+                return None;
+            }
+            word = self.words[s];
+        }
+        let w = s * 64 + word.trailing_zeros() as usize;
+        Some(w * 64 + self.bits[w].trailing_zeros() as usize)
+    }
+}
+
+/// The approximate search of high dimensions: the particles sorted along
+/// each of [`PROJECTIONS`] random directions; the better particles are
+/// marked in rank order, so the marked neighbours of a particle along a
+/// direction are its better particles nearest along it.
+struct Projected<'a> {
+    x: &'a [f64],
+    d: usize,
+    // For each direction: the particles in order along it, and each one's position.
+    sorted: Vec<Vec<u32>>,
+    pos: Vec<Vec<u32>>,
+    marks: Vec<Marks>,
+    // Candidates already measured for the query in progress (stamped by query).
+    seen: Vec<u32>,
+    stamp: u32,
+}
+
+impl<'a> Projected<'a> {
+    fn new(x: &'a [f64], d: usize) -> Self {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let n = x.len() / d;
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(0x6e62_635f_7270);
+        let mut sorted = Vec::with_capacity(PROJECTIONS);
+        let mut pos = Vec::with_capacity(PROJECTIONS);
+        let mut along = vec![0.0f64; n];
+        for _ in 0..PROJECTIONS {
+            let dir: Vec<f64> = (0..d).map(|_| StandardNormal.sample(&mut rng)).collect();
+            for (i, a) in along.iter_mut().enumerate() {
+                *a = x[i * d..(i + 1) * d]
+                    .iter()
+                    .zip(&dir)
+                    .map(|(u, v)| u * v)
+                    .sum();
+            }
+            let mut order: Vec<u32> = (0..n as u32).collect();
+            order.sort_unstable_by(|&a, &b| {
+                along[a as usize]
+                    .total_cmp(&along[b as usize])
+                    .then(a.cmp(&b))
+            });
+            let mut at = vec![0u32; n];
+            for (p, &i) in order.iter().enumerate() {
+                at[i as usize] = p as u32;
+            }
+            sorted.push(order);
+            pos.push(at);
+        }
+        Projected {
+            x,
+            d,
+            sorted,
+            pos,
+            marks: (0..PROJECTIONS).map(|_| Marks::new(n)).collect(),
+            seen: vec![u32::MAX; n],
+            stamp: 0,
+        }
+    }
+
+    #[inline]
+    fn point(&self, i: u32) -> &[f64] {
+        let i = i as usize;
+        &self.x[i * self.d..(i + 1) * self.d]
+    }
+
+    /// Marks particle `i` as better than every later query.
+    fn mark(&mut self, i: u32) {
+        for (m, at) in self.marks.iter_mut().zip(&self.pos) {
+            m.insert(at[i as usize] as usize);
+        }
+    }
+
+    /// The nearest of `i`'s candidates (index, squared distance): its
+    /// marked (better) neighbours along each direction, or all neighbours.
+    fn nearest(&mut self, i: u32, better: bool, distinct: bool) -> Option<(u32, f64)> {
+        self.stamp = self.stamp.wrapping_add(1);
+        let mut best = (NONE, f64::INFINITY);
+        let q = i as usize;
+        for p in 0..PROJECTIONS {
+            let at = self.pos[p][q] as usize;
+            for forward in [false, true] {
+                let (mut cur, mut found, mut steps) = (at, 0, 0);
+                // Copies at distance 0 do not count towards a distinct search.
+                while found < CANDIDATES && steps < 8 * CANDIDATES {
+                    let step = match (better, forward) {
+                        (true, false) => self.marks[p].prev(cur),
+                        (true, true) => self.marks[p].next(cur),
+                        (false, false) => cur.checked_sub(1),
+                        (false, true) => Some(cur + 1).filter(|&c| c < self.sorted[p].len()),
+                    };
+                    let Some(next) = step else { break };
+                    cur = next;
+                    steps += 1;
+                    let j = self.sorted[p][cur];
+                    if self.seen[j as usize] == self.stamp {
+                        found += 1;
+                        continue;
+                    }
+                    self.seen[j as usize] = self.stamp;
+                    let d2 = dist2(self.point(i), self.point(j));
+                    if distinct && d2 == 0.0 {
+                        continue;
+                    }
+                    found += 1;
+                    if d2 < best.1 {
+                        best = (j, d2);
+                    }
+                }
+            }
+        }
+        (best.0 != NONE).then_some(best)
+    }
+}
 
 struct Node {
     lo: u32,
@@ -215,6 +438,63 @@ impl<'a> Tree<'a> {
     }
 }
 
+/// Step 1 of the clustering: each particle's nearest better (`NONE` for the
+/// best) and the edge's length, by the exact `tree` or the `projected`
+/// search; `None` when `stop` said true.
+fn nearest_better(
+    x: &[f64],
+    d: usize,
+    order: &[u32],
+    rank: &[u32],
+    tree: Option<&Tree<'_>>,
+    mut projected: Option<&mut Projected<'_>>,
+    stop: &mut dyn FnMut() -> bool,
+) -> Option<(Vec<u32>, Vec<f64>)> {
+    let n = order.len();
+    let point = |i: usize| &x[i * d..(i + 1) * d];
+    let mut parent = vec![NONE; n];
+    let mut length = vec![0.0; n];
+    if let Some(p) = projected.as_deref_mut() {
+        p.mark(order[0]);
+    }
+    for (k, &i) in order.iter().enumerate().skip(1) {
+        if k % STOP_EVERY == 0 && stop() {
+            return None;
+        }
+        let found = match (tree, projected.as_deref_mut()) {
+            (Some(t), _) => t.nearest(point(i as usize), i, rank[i as usize], false),
+            (_, Some(p)) => {
+                let found = p.nearest(i, true, false);
+                p.mark(i);
+                found
+            }
+            _ => None,
+        };
+        // A better particle exists below rank 0 (the best is marked first).
+        let Some((mut j, mut d2)) = found else {
+            continue;
+        };
+        if tree.is_none() {
+            // The nearest-better chain of the candidate found is better
+            // still, and often nearer: a few hops of it are candidates too.
+            let mut c = parent[j as usize];
+            for _ in 0..CHAIN {
+                if c == NONE {
+                    break;
+                }
+                let e = dist2(point(i as usize), point(c as usize));
+                if e < d2 {
+                    (j, d2) = (c, e);
+                }
+                c = parent[c as usize];
+            }
+        }
+        parent[i as usize] = j;
+        length[i as usize] = libm::sqrt(d2);
+    }
+    Some((parent, length))
+}
+
 /// |a − b| without overflow in the squares (halved first, so that a
 /// difference across ±f64::MAX bounds stays finite until the last product).
 fn distance(a: &[f64], b: &[f64]) -> f64 {
@@ -248,7 +528,27 @@ impl Rlpf {
     /// worse modes; `radius` (parameter units) merges a mode into a better
     /// one closer than it. O(n log n) for the usual sets.
     pub fn modes(&self, min_reward: Option<MinReward>, radius: Option<f64>) -> Result<Vec<Mode>> {
-        let (kept, basin) = self.basins(min_reward, radius)?;
+        self.modes_until(min_reward, radius, &mut || false)
+            .map(|m| m.unwrap_or_default())
+    }
+
+    /// As [`Rlpf::modes`], asking `stop` every few hundred particles and
+    /// returning `Ok(None)` as soon as it says true (a caller's interrupt,
+    /// such as a pending Ctrl-C).
+    pub fn modes_until(
+        &self,
+        min_reward: Option<MinReward>,
+        radius: Option<f64>,
+        stop: &mut dyn FnMut() -> bool,
+    ) -> Result<Option<Vec<Mode>>> {
+        let search = if self.dim() <= EXACT_DIM || self.len() < EXACT_LEN {
+            Search::Exact
+        } else {
+            Search::Projected
+        };
+        let Some((kept, basin)) = self.basins_with(min_reward, radius, search, stop)? else {
+            return Ok(None);
+        };
         let n = self.len();
         // The RMS distance, scaled by each basin's farthest member so that
         // boxes wider than 1e154 do not overflow the squares.
@@ -271,28 +571,43 @@ impl Rlpf {
                 sum_sq[m] += (d / far[m]) * (d / far[m]);
             }
         }
-        Ok(kept
-            .iter()
-            .map(|&m| {
-                let m = m as usize;
-                Mode {
-                    theta: self.theta(m).to_vec(),
-                    reward: self.reward(m),
-                    count: count[m],
-                    spread: far[m] * libm::sqrt(sum_sq[m] / count[m] as f64),
-                    index: m,
-                }
-            })
-            .collect())
+        Ok(Some(
+            kept.iter()
+                .map(|&m| {
+                    let m = m as usize;
+                    Mode {
+                        theta: self.theta(m).to_vec(),
+                        reward: self.reward(m),
+                        count: count[m],
+                        spread: far[m] * libm::sqrt(sum_sq[m] / count[m] as f64),
+                        index: m,
+                    }
+                })
+                .collect(),
+        ))
     }
 
     /// The modes, best first, and the mode of each particle (`NONE`: its
-    /// basin was dropped by `min_reward`).
+    /// basin was dropped by `min_reward`), with the exact search.
+    #[cfg(test)]
     fn basins(
         &self,
         min_reward: Option<MinReward>,
         radius: Option<f64>,
     ) -> Result<(Vec<u32>, Vec<u32>)> {
+        self.basins_with(min_reward, radius, Search::Exact, &mut || false)
+            .map(|b| b.unwrap_or_default())
+    }
+
+    /// As `basins` with the given search; `None` when `stop` said true.
+    #[allow(clippy::type_complexity)]
+    fn basins_with(
+        &self,
+        min_reward: Option<MinReward>,
+        radius: Option<f64>,
+        search: Search,
+        stop: &mut dyn FnMut() -> bool,
+    ) -> Result<Option<(Vec<u32>, Vec<u32>)>> {
         let threshold = self.mode_threshold(min_reward)?;
         if let Some(r) = radius {
             if !(r.is_finite() && r >= 0.0) {
@@ -305,7 +620,7 @@ impl Rlpf {
         }
         let (n, d) = (self.len(), self.dim());
         if n == 0 {
-            return Ok((Vec::new(), Vec::new()));
+            return Ok(Some((Vec::new(), Vec::new())));
         }
         // Rewards in the maximised sense; ties go to the earlier particle.
         let rewards = self.particles().rewards();
@@ -326,34 +641,56 @@ impl Rlpf {
                 x.push((v - bounds.low()[j]) / bounds.width(j));
             }
         }
-        let tree = Tree::new(&x, d, &rank);
+        let (tree, mut projected) = match search {
+            Search::Exact => (Some(Tree::new(&x, d, &rank)), None),
+            Search::Projected => (None, Some(Projected::new(&x, d))),
+        };
+        let point = |i: usize| &x[i * d..(i + 1) * d];
 
         // Step 1: the nearest-better edges and their lengths.
-        let mut parent = vec![NONE; n];
-        let mut length = vec![0.0; n];
-        let mut total = 0.0;
-        for &i in &order[1..] {
-            let q = &x[i as usize * d..(i as usize + 1) * d];
-            let (j, d2) = tree
-                .nearest(q, i, rank[i as usize], false)
-                .expect("a better particle exists below rank 0");
-            parent[i as usize] = j;
-            length[i as usize] = libm::sqrt(d2);
-            total += length[i as usize];
-        }
+        let Some((parent, length)) = nearest_better(
+            &x,
+            d,
+            &order,
+            &rank,
+            tree.as_ref(),
+            projected.as_mut(),
+            stop,
+        ) else {
+            return Ok(None);
+        };
+        let total: f64 = length.iter().sum();
         let mean = if n > 1 { total / (n - 1) as f64 } else { 0.0 };
+
+        let mut closest_child = vec![f64::INFINITY; n];
+        if search == Search::Projected {
+            for (j, &p) in parent.iter().enumerate() {
+                if p != NONE && length[j] > 0.0 {
+                    let c = &mut closest_child[p as usize];
+                    *c = c.min(length[j]);
+                }
+            }
+        }
 
         // Steps 2–3: cut long edges; each particle joins the root of its parent.
         let mut root = vec![NONE; n];
-        for &i in &order {
+        for (k, &i) in order.iter().enumerate() {
+            if k % STOP_EVERY == STOP_EVERY - 1 && stop() {
+                return Ok(None);
+            }
             let i = i as usize;
             let p = parent[i];
             let cut = p == NONE
                 || (length[i] > PHI * mean && {
-                    let q = &x[i * d..(i + 1) * d];
-                    let nn = tree
-                        .nearest(q, i as u32, NONE, true)
-                        .map_or(f64::INFINITY, |(_, d2)| d2);
+                    let nn = match (&tree, &mut projected) {
+                        (Some(t), _) => t.nearest(point(i), i as u32, NONE, true),
+                        (_, Some(p)) => p.nearest(i as u32, false, true),
+                        _ => None,
+                    }
+                    .map_or(f64::INFINITY, |(_, d2)| d2);
+                    // The approximate search also knows the particles whose
+                    // nearest better i is: often i's nearest neighbour.
+                    let nn = nn.min(closest_child[i] * closest_child[i]);
                     length[i] * length[i] > PHI * PHI * nn
                 });
             root[i] = if cut { i as u32 } else { root[p as usize] };
@@ -385,7 +722,7 @@ impl Rlpf {
             };
         }
         let basin = root.iter().map(|&r| target[r as usize]).collect();
-        Ok((kept, basin))
+        Ok(Some((kept, basin)))
     }
 
     /// The lowest reward of a mode, in the maximised sense.
@@ -469,6 +806,147 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn marks_find_the_nearest_marked_positions() {
+        let n = 10_000;
+        let mut m = Marks::new(n);
+        let mut set = vec![false; n];
+        let mut s: u64 = 7;
+        for round in 0..200 {
+            for _ in 0..(1 + round % 7) {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let p = (s >> 33) as usize % n;
+                m.insert(p);
+                set[p] = true;
+            }
+            for q in (0..n).step_by(97).chain([0, 63, 64, 4095, 4096, n - 1]) {
+                assert_eq!(m.prev(q), (0..q).rev().find(|&p| set[p]), "{q}");
+                assert_eq!(m.next(q), (q + 1..n).find(|&p| set[p]), "{q}");
+            }
+        }
+    }
+
+    /// A run in `d` dimensions on four peaks, with many exploration particles.
+    fn high_dim_run(d: usize, n: usize, seed: u64) -> Rlpf {
+        let peaks = [0.25, -0.5, 0.6, -0.1];
+        let f = |t: &[f64]| {
+            peaks
+                .iter()
+                .enumerate()
+                .map(|(k, &c)| {
+                    let s: f64 = t
+                        .iter()
+                        .enumerate()
+                        .map(|(j, &x)| (x - if j % 4 == k { c } else { -c / 2.0 }).powi(2))
+                        .sum();
+                    -s - k as f64 * 0.1
+                })
+                .fold(f64::NEG_INFINITY, f64::max)
+        };
+        let cfg = Config::new(&vec![(-1.0, 1.0); d])
+            .unwrap()
+            .seed(seed)
+            .n_explore(n as u64 / 4);
+        let mut opt = Rlpf::new(cfg).unwrap();
+        let mut t = vec![0.0; d];
+        for _ in 0..n {
+            opt.ask_into(&mut t).unwrap();
+            opt.tell(&t, f(&t)).unwrap();
+        }
+        opt
+    }
+
+    /// The approximate search against the exact one in high dimension:
+    /// every edge it finds is at least the exact one, most are the same,
+    /// and the modes agree on the best ones.
+    #[test]
+    fn projected_search_is_close_to_the_exact_one() {
+        for (d, seed) in [(20, 1), (50, 2), (50, 3)] {
+            let opt = high_dim_run(d, 3000, seed);
+            let (n, x) = (opt.len(), unit(&opt));
+            let rewards = opt.particles().rewards();
+            let mut order: Vec<u32> = (0..n as u32).collect();
+            order.sort_by(|&a, &b| {
+                rewards[b as usize]
+                    .total_cmp(&rewards[a as usize])
+                    .then(a.cmp(&b))
+            });
+            let mut rank = vec![0u32; n];
+            for (r, &i) in order.iter().enumerate() {
+                rank[i as usize] = r as u32;
+            }
+            let tree = Tree::new(&x, d, &rank);
+            let mut p = Projected::new(&x, d);
+            let (pe, le) =
+                nearest_better(&x, d, &order, &rank, Some(&tree), None, &mut || false).unwrap();
+            let (pa, la) =
+                nearest_better(&x, d, &order, &rank, None, Some(&mut p), &mut || false).unwrap();
+            let (mut same, mut ratio) = (0, 0.0);
+            for &i in &order[1..] {
+                let i = i as usize;
+                assert!(rank[pa[i] as usize] < rank[i] && rank[pe[i] as usize] < rank[i]);
+                assert!(la[i] >= le[i]);
+                same += usize::from(la[i] == le[i]);
+                ratio += if le[i] > 0.0 { la[i] / le[i] } else { 1.0 };
+            }
+            let (same, ratio) = (same as f64 / (n - 1) as f64, ratio / (n - 1) as f64);
+            assert!(
+                same > 0.55 && ratio < 1.1,
+                "d = {d}: {same} exact, mean ratio {ratio}"
+            );
+            let exact = opt
+                .basins_with(None, None, Search::Exact, &mut || false)
+                .unwrap()
+                .unwrap();
+            let approx = opt
+                .basins_with(None, None, Search::Projected, &mut || false)
+                .unwrap()
+                .unwrap();
+            // The same modes, and nearly every particle in the same basin.
+            assert_eq!(exact.0, approx.0, "d = {d}");
+            let agree = exact
+                .1
+                .iter()
+                .zip(&approx.1)
+                .filter(|(a, b)| a == b)
+                .count();
+            let agree = agree as f64 / n as f64;
+            std::eprintln!(
+                "d = {d}: edges {same:.3} exact, mean ratio {ratio:.4}, basins {agree:.4}"
+            );
+            assert!(agree > 0.9, "d = {d}: {agree}");
+        }
+    }
+
+    fn unit(opt: &Rlpf) -> Vec<f64> {
+        let b = opt.config().bounds();
+        (0..opt.len())
+            .flat_map(|i| {
+                opt.theta(i)
+                    .iter()
+                    .enumerate()
+                    .map(move |(j, &v)| (v - b.low()[j]) / b.width(j))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_long_call_stops_when_asked() {
+        let opt = high_dim_run(50, EXACT_LEN + 100, 4);
+        let mut asked = 0;
+        let r = opt.modes_until(None, None, &mut || {
+            asked += 1;
+            asked == 3
+        });
+        assert_eq!(r, Ok(None));
+        assert_eq!(asked, 3);
+        let all = opt.modes_until(None, None, &mut || false).unwrap().unwrap();
+        assert_eq!(all, opt.modes(None, None).unwrap());
+        assert!(!all.is_empty() && all[0].reward == opt.best().unwrap().1);
     }
 
     #[test]

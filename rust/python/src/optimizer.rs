@@ -388,9 +388,26 @@ impl PyRlpf {
         radius: Option<f64>,
     ) -> PyResult<Vec<PyMode>> {
         let min_reward = min_reward.map(|m| m.0);
-        let modes = py
-            .detach(|| self.lock().modes(min_reward, radius))
-            .map_err(py_err)?;
+        // Without the GIL, on a copy: the lock is held only to take it, so
+        // other threads keep asking and telling meanwhile. A pending signal
+        // (Ctrl-C) stops the clustering and is raised here.
+        let mut interrupt = None;
+        let modes = py.detach(|| {
+            let snapshot = self.lock().clone();
+            snapshot.modes_until(min_reward, radius, &mut || match Python::attach(|py| {
+                py.check_signals()
+            }) {
+                Ok(()) => false,
+                Err(e) => {
+                    interrupt = Some(e);
+                    true
+                }
+            })
+        });
+        if let Some(e) = interrupt {
+            return Err(e);
+        }
+        let modes = modes.map_err(py_err)?.unwrap_or_default();
         Ok(modes.into_iter().map(|mode| PyMode { mode }).collect())
     }
 
