@@ -70,6 +70,18 @@ fn restore_corpus_replays() {
 }
 
 #[test]
+fn restore_fields_corpus_replays() {
+    replay("restore_fields", harness::run_restore_fields);
+}
+
+#[test]
+fn restore_fields_sweep() {
+    for data in inputs(3, 300, 400) {
+        harness::run_restore_fields(&data);
+    }
+}
+
+#[test]
 fn ops_sweep() {
     for data in inputs(1, 300, 600) {
         harness::run_ops(&data);
@@ -229,16 +241,17 @@ fn fixtures_are_read_exactly_or_refused_clearly() {
 }
 
 /// Runs the inputs named in `RLPF_FUZZ_INPUT` (paths, `:`-separated) through
-/// the target named by `RLPF_FUZZ_TARGET` (`ops` or `restore`): a way to
+/// the target named by `RLPF_FUZZ_TARGET` (`ops`, `restore` or
+/// `restore_fields`): a way to
 /// debug a libFuzzer artifact, with `RLPF_FUZZ_TRACE=1` to print each step.
 #[test]
 #[ignore]
 fn run_one_input() {
     let target = std::env::var("RLPF_FUZZ_TARGET").unwrap_or_else(|_| "ops".into());
-    let run = if target == "restore" {
-        harness::run_restore
-    } else {
-        harness::run_ops
+    let run = match target.as_str() {
+        "restore" => harness::run_restore,
+        "restore_fields" => harness::run_restore_fields,
+        _ => harness::run_ops,
     };
     for path in std::env::var("RLPF_FUZZ_INPUT")
         .unwrap_or_default()

@@ -129,3 +129,59 @@ def test_local_scales_shrink_near_a_peak_and_global_has_none() -> None:
     assert paper.scales.shape == (0,)
     with pytest.raises(ValueError, match="noise_scale"):
         rlpf.RLPF([(0.0, 5.0)], noise_scale="adaptive")
+
+
+def high_dim(n: int, d: int = 50) -> rlpf.RLPF:
+    """n uniform particles in d dimensions: the worst case of an exact search."""
+    rng = np.random.default_rng(0)
+    opt = rlpf.RLPF([(-1.0, 1.0)] * d, seed=0)
+    thetas = rng.uniform(-1.0, 1.0, size=(n, d))
+    opt.tell(thetas, -np.sum(thetas**2, axis=1))
+    return opt
+
+
+def test_a_long_modes_call_is_interrupted_by_ctrl_c() -> None:
+    import _thread
+    import threading
+    import time
+
+    opt = high_dim(200_000)
+    start = time.perf_counter()
+    opt.modes()
+    full = time.perf_counter() - start
+    # A simulated Ctrl-C a tenth of the way in stops the clustering there.
+    timer = threading.Timer(full / 10, _thread.interrupt_main)
+    start = time.perf_counter()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        opt.modes()
+    stopped = time.perf_counter() - start
+    timer.join()
+    assert stopped < full / 2, (stopped, full)
+
+
+def test_modes_does_not_hold_the_lock() -> None:
+    import threading
+    import time
+
+    opt = high_dim(100_000)
+    told = []
+
+    def tell_meanwhile() -> None:
+        x = np.zeros(50)
+        for _ in range(200):
+            opt.tell(x, 0.0)
+        told.append((len(opt), worker.is_alive()))
+
+    before = len(opt)
+    modes = []
+    worker = threading.Thread(target=lambda: modes.append(opt.modes()))
+    worker.start()
+    time.sleep(0.05)  # modes() has taken its snapshot
+    thread = threading.Thread(target=tell_meanwhile)
+    thread.start()
+    thread.join()
+    # The tells went through while modes() was still clustering its snapshot.
+    assert told == [(before + 200, True)]
+    worker.join()
+    assert modes and modes[0][0].reward == pytest.approx(float(opt.rewards[:before].max()))

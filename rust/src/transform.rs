@@ -357,6 +357,8 @@ impl Weighting {
                 relative,
             } => {
                 let spread = self.spread();
+                // NaN (0·∞: an infinite β over no spread) never rebases.
+                let exponent = beta * (max - reference);
                 let beta_ok = if !relative {
                     beta == given
                 } else if spread_ref > 0.0 {
@@ -371,7 +373,7 @@ impl Weighting {
                     && reference <= max
                     && spread_ref <= spread
                     && !(relative && spread > 2.0 * spread_ref)
-                    && !(beta * (max - reference) > REBASE_EXP)
+                    && (exponent.is_nan() || exponent <= REBASE_EXP)
             }
         }
     }

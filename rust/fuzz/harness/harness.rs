@@ -709,13 +709,18 @@ pub fn restore(bytes: &[u8], input: &mut Input<'_>) {
     for _ in 0..8 {
         let mut thetas = vec![0.0; 3 * d];
         let p: Vec<f64> = (0..3).map(|_| input.unit()).collect();
-        if input.bool() {
+        let asked = if input.bool() {
             opt.ask_batch_into_with(&mut thetas, &p)
         } else {
             opt.ask_batch_into(&mut thetas, 3)
         }
-        .or_else(|_| opt.ask_batch_into_with(&mut thetas, &p))
-        .unwrap_or_else(|e| panic!("a restored state cannot ask: {e}"));
+        .or_else(|_| opt.ask_batch_into_with(&mut thetas, &p));
+        if opt.trials() + 3 > rlpf::MAX_COUNT {
+            // The last asks an optimiser takes: refused, and nothing changed.
+            assert!(matches!(asked, Err(Error::Unsupported { .. })), "{asked:?}");
+            break;
+        }
+        asked.unwrap_or_else(|e| panic!("a restored state cannot ask: {e}"));
         check_asks(&opt, &thetas);
         let rewards: Vec<f64> = (0..3).map(|_| input.reward()).collect();
         let before = opt.clone();
@@ -728,14 +733,399 @@ pub fn restore(bytes: &[u8], input: &mut Input<'_>) {
         after_tell(&opt, &before, &mut model, &thetas, &rewards, result);
         check(&opt, None);
     }
-    // A damaged checkpoint can decode to a state that passes every check yet
-    // is slightly off (an offset, a reference): the tells above may carry it
-    // past the checks, and its next checkpoint is then refused. An error,
-    // never a panic; the `ops` target holds the states the calls make to
-    // exact round trips.
-    let bytes = opt.to_bytes();
-    match Rlpf::from_bytes(&bytes) {
-        Ok(back) => assert_eq!(back.to_bytes(), bytes, "restore is not exact"),
-        Err(e) => assert!(matches!(e, Error::Decode { .. }), "{e:?}"),
+    // A restored state is one that valid calls could have left, so the
+    // valid calls above leave one whose checkpoint restores exactly.
+    let _ = roundtrip(&opt);
+}
+
+/// Fuzz target `restore_fields`: a valid checkpoint (of a state built from
+/// the input), decoded, with a few of its fields edited (numbers by small
+/// deltas, sign flips and extreme values, counts by ±1, vectors one element
+/// shorter or longer) and re-encoded under a valid checksum, must be refused
+/// or restore to a state that keeps working and checkpoints exactly.
+pub fn run_restore_fields(data: &[u8]) {
+    let mut input = Input::new(data);
+    let Some(opt) = trained(&mut input) else {
+        return;
+    };
+    let (scalars, seqs) = fields::count(&opt);
+    let mut plan = fields::Plan::default();
+    for _ in 0..input.below(4) + 1 {
+        let (at, op) = (input.u16() as usize, input.u8());
+        let arg = input.u8();
+        if op % 8 == 7 && seqs > 0 {
+            plan.seqs.push((at % seqs, op & 8 != 0, arg as usize));
+        } else if scalars > 0 {
+            plan.scalars.push((at % scalars, op, arg));
+        }
+    }
+    trace!("plan {plan:?}");
+    let payload = fields::encode(&opt, &plan);
+    restore(&frame(&payload), &mut input);
+}
+
+/// The state re-encoded as postcard by a serde serializer that edits chosen
+/// values on the way: it follows the state's own `Serialize`, so it needs no
+/// copy of the layout and keeps up with every change of it.
+pub mod fields {
+    use serde::ser::{self, Serialize};
+
+    /// The edits: (scalar index, op, argument) and (sequence index, duplicate
+    /// or drop, element).
+    #[derive(Debug, Default)]
+    pub struct Plan {
+        pub scalars: Vec<(usize, u8, u8)>,
+        pub seqs: Vec<(usize, bool, usize)>,
+    }
+
+    /// The scalars and sequences of `state`'s encoding; checks on the way that
+    /// the unedited encoding is postcard's, byte for byte.
+    pub fn count<T: Serialize>(state: &T) -> (usize, usize) {
+        let mut m = Mutator::new(&[][..], &[][..]);
+        state.serialize(&mut m).unwrap();
+        assert_eq!(m.out, postcard::to_allocvec(state).unwrap(), "encoding differs from postcard");
+        (m.scalars, m.seqs)
+    }
+
+    /// `state` encoded with the edits of `plan`.
+    pub fn encode<T: Serialize>(state: &T, plan: &Plan) -> Vec<u8> {
+        let mut m = Mutator::new(&plan.scalars, &plan.seqs);
+        state.serialize(&mut m).unwrap();
+        m.out
+    }
+
+    #[derive(Debug)]
+    pub struct Never;
+    impl core::fmt::Display for Never {
+        fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+            f.write_str("serialization failed")
+        }
+    }
+    impl std::error::Error for Never {}
+    impl ser::Error for Never {
+        fn custom<M: core::fmt::Display>(_: M) -> Self {
+            Never
+        }
+    }
+
+    pub struct Mutator<'p> {
+        out: Vec<u8>,
+        scalars: usize,
+        seqs: usize,
+        plan: &'p [(usize, u8, u8)],
+        seq_plan: &'p [(usize, bool, usize)],
+    }
+
+    const EDGES: [f64; 12] = [
+        0.0, -0.0, 1.0, -1.0, 5e-324, f64::MIN_POSITIVE, 1e-300, 1e300, f64::MAX, f64::MIN, f64::EPSILON, 0.5,
+    ];
+
+    impl<'p> Mutator<'p> {
+        fn new(plan: &'p [(usize, u8, u8)], seq_plan: &'p [(usize, bool, usize)]) -> Self {
+            Mutator { out: Vec::new(), scalars: 0, seqs: 0, plan, seq_plan }
+        }
+
+        /// The edit planned for the next scalar, if any.
+        fn edit(&mut self) -> Option<(u8, u8)> {
+            let k = self.scalars;
+            self.scalars += 1;
+            self.plan.iter().find(|p| p.0 == k).map(|p| (p.1, p.2))
+        }
+
+        /// An unsigned integer of at most `max`, edited as planned.
+        fn int(&mut self, v: u64, max: u64) -> u64 {
+            let Some((op, arg)) = self.edit() else { return v };
+            let small = (arg % 4) as u64 + 1;
+            match op % 7 {
+                0 => v.wrapping_add(small) & max,
+                1 => v.wrapping_sub(small) & max,
+                2 => [0, 1, max, max - 1, max / 2 + 1, (1u64 << 62) & max, (1u64 << 62).wrapping_sub(1) & max][arg as usize % 7],
+                3 => v ^ (1 << (arg as u32 % (64 - max.leading_zeros()).max(1))),
+                4 => v.wrapping_mul(2) & max,
+                5 => v / 2,
+                _ => v.wrapping_add(1) & max,
+            }
+        }
+
+        fn float(&mut self, x: f64) -> f64 {
+            let Some((op, arg)) = self.edit() else { return x };
+            let k = (arg % 4) as u64 + 1;
+            match op % 7 {
+                0 => f64::from_bits(x.to_bits().wrapping_add(k)),
+                1 => f64::from_bits(x.to_bits().wrapping_sub(k)),
+                2 => -x,
+                3 => EDGES[arg as usize % EDGES.len()],
+                4 => x + [1.0, -1.0, 1e-9, -1e-9, 0.25, -0.25, 1e3, -1e3][arg as usize % 8] * x.abs().max(1.0),
+                5 => x * [2.0, 0.5, 1.0 + 1e-12, 1.0 - 1e-12][arg as usize % 4],
+                _ => [f64::NAN, f64::INFINITY, f64::NEG_INFINITY][arg as usize % 3],
+            }
+        }
+
+        fn varint(&mut self, mut v: u128) {
+            loop {
+                let b = (v & 0x7f) as u8;
+                v >>= 7;
+                if v == 0 {
+                    self.out.push(b);
+                    return;
+                }
+                self.out.push(b | 0x80);
+            }
+        }
+
+        fn signed(&mut self, v: i64, bits: u32) {
+            let max = if bits == 64 { u64::MAX } else { (1u64 << bits) - 1 };
+            let z = ((v << 1) ^ (v >> 63)) as u64 & max;
+            let z = self.int(z, max);
+            self.varint(z as u128);
+        }
+
+        fn len(&mut self, len: usize) -> (usize, Option<(bool, usize)>) {
+            let k = self.seqs;
+            self.seqs += 1;
+            match self.seq_plan.iter().find(|p| p.0 == k) {
+                Some(&(_, dup, at)) if len > 0 => {
+                    (if dup { len + 1 } else { len - 1 }, Some((dup, at % len)))
+                }
+                _ => (len, None),
+            }
+        }
+    }
+
+    pub struct Compound<'a, 'p> {
+        m: &'a mut Mutator<'p>,
+        index: usize,
+        edit: Option<(bool, usize)>,
+    }
+
+    impl Compound<'_, '_> {
+        fn element<T: ?Sized + Serialize>(&mut self, value: &T) -> Result<(), Never> {
+            let (k, mark) = (self.index, self.m.out.len());
+            self.index += 1;
+            value.serialize(&mut *self.m)?;
+            match self.edit {
+                Some((false, at)) if at == k => self.m.out.truncate(mark),
+                Some((true, at)) if at == k => {
+                    let copy = self.m.out[mark..].to_vec();
+                    self.m.out.extend_from_slice(&copy);
+                }
+                _ => {}
+            }
+            Ok(())
+        }
+    }
+
+    macro_rules! compound {
+        ($($trait:ident $method:ident),*) => {$(
+            impl ser::$trait for Compound<'_, '_> {
+                type Ok = ();
+                type Error = Never;
+                fn $method<T: ?Sized + Serialize>(&mut self, value: &T) -> Result<(), Never> {
+                    self.element(value)
+                }
+                fn end(self) -> Result<(), Never> {
+                    Ok(())
+                }
+            }
+        )*};
+    }
+    compound!(SerializeSeq serialize_element, SerializeTuple serialize_element,
+        SerializeTupleStruct serialize_field, SerializeTupleVariant serialize_field);
+
+    impl ser::SerializeMap for Compound<'_, '_> {
+        type Ok = ();
+        type Error = Never;
+        fn serialize_key<T: ?Sized + Serialize>(&mut self, key: &T) -> Result<(), Never> {
+            key.serialize(&mut *self.m)
+        }
+        fn serialize_value<T: ?Sized + Serialize>(&mut self, value: &T) -> Result<(), Never> {
+            value.serialize(&mut *self.m)
+        }
+        fn end(self) -> Result<(), Never> {
+            Ok(())
+        }
+    }
+
+    impl ser::SerializeStruct for Compound<'_, '_> {
+        type Ok = ();
+        type Error = Never;
+        fn serialize_field<T: ?Sized + Serialize>(&mut self, _: &'static str, value: &T) -> Result<(), Never> {
+            value.serialize(&mut *self.m)
+        }
+        fn end(self) -> Result<(), Never> {
+            Ok(())
+        }
+    }
+
+    impl ser::SerializeStructVariant for Compound<'_, '_> {
+        type Ok = ();
+        type Error = Never;
+        fn serialize_field<T: ?Sized + Serialize>(&mut self, _: &'static str, value: &T) -> Result<(), Never> {
+            value.serialize(&mut *self.m)
+        }
+        fn end(self) -> Result<(), Never> {
+            Ok(())
+        }
+    }
+
+    impl<'a, 'p> ser::Serializer for &'a mut Mutator<'p> {
+        type Ok = ();
+        type Error = Never;
+        type SerializeSeq = Compound<'a, 'p>;
+        type SerializeTuple = Compound<'a, 'p>;
+        type SerializeTupleStruct = Compound<'a, 'p>;
+        type SerializeTupleVariant = Compound<'a, 'p>;
+        type SerializeMap = Compound<'a, 'p>;
+        type SerializeStruct = Compound<'a, 'p>;
+        type SerializeStructVariant = Compound<'a, 'p>;
+
+        fn serialize_bool(self, v: bool) -> Result<(), Never> {
+            let v = self.int(v as u64, 1) != 0;
+            self.out.push(v as u8);
+            Ok(())
+        }
+        fn serialize_i8(self, v: i8) -> Result<(), Never> {
+            let v = self.int(v as u8 as u64, 0xff);
+            self.out.push(v as u8);
+            Ok(())
+        }
+        fn serialize_i16(self, v: i16) -> Result<(), Never> {
+            self.signed(v as i64, 16);
+            Ok(())
+        }
+        fn serialize_i32(self, v: i32) -> Result<(), Never> {
+            self.signed(v as i64, 32);
+            Ok(())
+        }
+        fn serialize_i64(self, v: i64) -> Result<(), Never> {
+            self.signed(v, 64);
+            Ok(())
+        }
+        fn serialize_u8(self, v: u8) -> Result<(), Never> {
+            let v = self.int(v as u64, 0xff);
+            self.out.push(v as u8);
+            Ok(())
+        }
+        fn serialize_u16(self, v: u16) -> Result<(), Never> {
+            let v = self.int(v as u64, u16::MAX as u64);
+            self.varint(v as u128);
+            Ok(())
+        }
+        fn serialize_u32(self, v: u32) -> Result<(), Never> {
+            let v = self.int(v as u64, u32::MAX as u64);
+            self.varint(v as u128);
+            Ok(())
+        }
+        fn serialize_u64(self, v: u64) -> Result<(), Never> {
+            let v = self.int(v, u64::MAX);
+            self.varint(v as u128);
+            Ok(())
+        }
+        fn serialize_i128(self, v: i128) -> Result<(), Never> {
+            self.varint(((v << 1) ^ (v >> 127)) as u128);
+            Ok(())
+        }
+        fn serialize_u128(self, v: u128) -> Result<(), Never> {
+            self.varint(v);
+            Ok(())
+        }
+        fn serialize_f32(self, v: f32) -> Result<(), Never> {
+            let v = self.float(v as f64) as f32;
+            self.out.extend_from_slice(&v.to_le_bytes());
+            Ok(())
+        }
+        fn serialize_f64(self, v: f64) -> Result<(), Never> {
+            let v = self.float(v);
+            self.out.extend_from_slice(&v.to_le_bytes());
+            Ok(())
+        }
+        fn serialize_char(self, v: char) -> Result<(), Never> {
+            let mut b = [0; 4];
+            self.serialize_str(v.encode_utf8(&mut b))
+        }
+        fn serialize_str(self, v: &str) -> Result<(), Never> {
+            self.serialize_bytes(v.as_bytes())
+        }
+        fn serialize_bytes(self, v: &[u8]) -> Result<(), Never> {
+            self.varint(v.len() as u128);
+            self.out.extend_from_slice(v);
+            Ok(())
+        }
+        fn serialize_none(self) -> Result<(), Never> {
+            self.out.push(0);
+            Ok(())
+        }
+        fn serialize_some<T: ?Sized + Serialize>(self, value: &T) -> Result<(), Never> {
+            // An edit of the tag drops the value: Some becomes None.
+            if self.int(1, 1) == 0 {
+                self.out.push(0);
+                return Ok(());
+            }
+            self.out.push(1);
+            value.serialize(self)
+        }
+        fn serialize_unit(self) -> Result<(), Never> {
+            Ok(())
+        }
+        fn serialize_unit_struct(self, _: &'static str) -> Result<(), Never> {
+            Ok(())
+        }
+        fn serialize_unit_variant(self, _: &'static str, i: u32, _: &'static str) -> Result<(), Never> {
+            self.serialize_u32(i)
+        }
+        fn serialize_newtype_struct<T: ?Sized + Serialize>(self, _: &'static str, value: &T) -> Result<(), Never> {
+            value.serialize(self)
+        }
+        fn serialize_newtype_variant<T: ?Sized + Serialize>(
+            self,
+            _: &'static str,
+            i: u32,
+            _: &'static str,
+            value: &T,
+        ) -> Result<(), Never> {
+            self.serialize_u32(i)?;
+            value.serialize(self)
+        }
+        fn serialize_seq(self, len: Option<usize>) -> Result<Compound<'a, 'p>, Never> {
+            let (len, edit) = self.len(len.ok_or(Never)?);
+            self.varint(len as u128);
+            Ok(Compound { m: self, index: 0, edit })
+        }
+        fn serialize_tuple(self, _: usize) -> Result<Compound<'a, 'p>, Never> {
+            Ok(Compound { m: self, index: 0, edit: None })
+        }
+        fn serialize_tuple_struct(self, _: &'static str, _: usize) -> Result<Compound<'a, 'p>, Never> {
+            Ok(Compound { m: self, index: 0, edit: None })
+        }
+        fn serialize_tuple_variant(
+            self,
+            _: &'static str,
+            i: u32,
+            _: &'static str,
+            _: usize,
+        ) -> Result<Compound<'a, 'p>, Never> {
+            self.serialize_u32(i)?;
+            Ok(Compound { m: self, index: 0, edit: None })
+        }
+        fn serialize_map(self, len: Option<usize>) -> Result<Compound<'a, 'p>, Never> {
+            self.varint(len.ok_or(Never)? as u128);
+            Ok(Compound { m: self, index: 0, edit: None })
+        }
+        fn serialize_struct(self, _: &'static str, _: usize) -> Result<Compound<'a, 'p>, Never> {
+            Ok(Compound { m: self, index: 0, edit: None })
+        }
+        fn serialize_struct_variant(
+            self,
+            _: &'static str,
+            i: u32,
+            _: &'static str,
+            _: usize,
+        ) -> Result<Compound<'a, 'p>, Never> {
+            self.serialize_u32(i)?;
+            Ok(Compound { m: self, index: 0, edit: None })
+        }
+        fn is_human_readable(&self) -> bool {
+            false
+        }
     }
 }
