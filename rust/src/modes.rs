@@ -200,9 +200,8 @@ struct Projected<'a> {
     sorted: Vec<Vec<u32>>,
     pos: Vec<Vec<u32>>,
     marks: Vec<Marks>,
-    // Candidates already measured for the query in progress (stamped by query).
+    // Candidates already measured for the query in progress.
     seen: Vec<u32>,
-    stamp: u32,
 }
 
 impl<'a> Projected<'a> {
@@ -242,8 +241,7 @@ impl<'a> Projected<'a> {
             sorted,
             pos,
             marks: (0..PROJECTIONS).map(|_| Marks::new(n)).collect(),
-            seen: vec![u32::MAX; n],
-            stamp: 0,
+            seen: Vec::with_capacity(2 * PROJECTIONS * CANDIDATES),
         }
     }
 
@@ -263,7 +261,7 @@ impl<'a> Projected<'a> {
     /// The nearest of `i`'s candidates (index, squared distance): its
     /// marked (better) neighbours along each direction, or all neighbours.
     fn nearest(&mut self, i: u32, better: bool, distinct: bool) -> Option<(u32, f64)> {
-        self.stamp = self.stamp.wrapping_add(1);
+        self.seen.clear();
         let mut best = (NONE, f64::INFINITY);
         let q = i as usize;
         for p in 0..PROJECTIONS {
@@ -282,19 +280,24 @@ impl<'a> Projected<'a> {
                     cur = next;
                     steps += 1;
                     let j = self.sorted[p][cur];
-                    if self.seen[j as usize] == self.stamp {
+                    // Candidates met along an earlier direction: a short
+                    // list in cache rather than a mark in an n-long array.
+                    if self.seen.contains(&j) {
                         found += 1;
                         continue;
                     }
-                    self.seen[j as usize] = self.stamp;
-                    let d2 = dist2(self.point(i), self.point(j));
+                    self.seen.push(j);
+                    // Most candidates are farther than the best so far: stop
+                    // summing (and reading their θ) once they are.
+                    let Some(d2) = dist2_below(self.point(i), self.point(j), best.1) else {
+                        found += 1;
+                        continue;
+                    };
                     if distinct && d2 == 0.0 {
                         continue;
                     }
                     found += 1;
-                    if d2 < best.1 {
-                        best = (j, d2);
-                    }
+                    best = (j, d2);
                 }
             }
         }
@@ -515,6 +518,23 @@ fn distance(a: &[f64], b: &[f64]) -> f64 {
         })
         .sum();
     2.0 * big * libm::sqrt(sum)
+}
+
+/// The squared distance if it is below `bound`, else `None`, summed in
+/// blocks so that a far point is given up early. Below the bound it is
+/// exactly [`dist2`]'s sum (the same additions in the same order).
+#[inline]
+fn dist2_below(a: &[f64], b: &[f64], bound: f64) -> Option<f64> {
+    let mut sum = 0.0;
+    for (x, y) in a.chunks(8).zip(b.chunks(8)) {
+        for (u, v) in x.iter().zip(y) {
+            sum += (u - v) * (u - v);
+        }
+        if sum >= bound {
+            return None;
+        }
+    }
+    Some(sum)
 }
 
 #[inline]
