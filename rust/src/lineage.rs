@@ -134,7 +134,7 @@ struct Pending {
 }
 
 /// The live lineages, their ranking and the open asks.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct Lineages {
     live: Vec<Lineage>,
@@ -158,6 +158,20 @@ pub(crate) struct Lineages {
 }
 
 use crate::hash::theta_key as key;
+
+// The scratch buffers are work space, not state.
+impl PartialEq for Lineages {
+    fn eq(&self, o: &Self) -> bool {
+        self.live == o.live
+            && self.top == o.top
+            && self.next_id == o.next_id
+            && self.pending == o.pending
+            && self.zs == o.zs
+            && self.founded == o.founded
+            && self.retired == o.retired
+            && self.done == o.done
+    }
+}
 
 /// The log-rank weight of rank i (0-based) among `n` ranked tips.
 fn rank_weight(i: usize, n: usize) -> f64 {
