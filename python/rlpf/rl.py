@@ -209,11 +209,7 @@ class Policy:
                 return start + (k + 1 if z[k] > 0.0 else 0)
 
             return act_discrete
-        if self.squash == "tanh":
-            a_mid, a_half = self._mid, self._half
-            return lambda obs: a_mid + a_half * np.tanh(features(obs))
-        low, high = self._low, self._high
-        return lambda obs: np.clip(features(obs), low, high)
+        return self._box_head(features)
 
     def batch_actor(self, thetas: ArrayLike) -> Callable[[Any], Any]:
         """π_θ for the rows of ``thetas`` (n, d) at once: observations (n, obs) -> n actions.
@@ -252,6 +248,12 @@ class Policy:
                 return np.asarray(start + np.where(z[rows, k] > 0.0, k + 1, 0), dtype=np.int64)
 
             return act_discrete
+        return self._box_head(features)
+
+    def _box_head(
+        self, features: Callable[[Any], NDArray[np.float64]]
+    ) -> Callable[[Any], NDArray[np.float64]]:
+        """Box actions from the output layer: squashed by tanh, or clipped."""
         if self.squash == "tanh":
             a_mid, a_half = self._mid, self._half
             return lambda obs: a_mid + a_half * np.tanh(features(obs))

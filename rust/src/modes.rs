@@ -644,16 +644,7 @@ impl Rlpf {
         }
         // Rewards in the maximised sense; ties go to the earlier particle.
         let rewards = self.particles().rewards();
-        let mut order: Vec<u32> = (0..n as u32).collect();
-        order.sort_by(|&a, &b| {
-            rewards[b as usize]
-                .total_cmp(&rewards[a as usize])
-                .then(a.cmp(&b))
-        });
-        let mut rank = vec![0u32; n];
-        for (r, &i) in order.iter().enumerate() {
-            rank[i as usize] = r as u32;
-        }
+        let (order, rank) = by_reward(rewards);
         let bounds = self.config().bounds();
         let mut x = Vec::with_capacity(n * d);
         for i in 0..n {
@@ -774,6 +765,23 @@ impl Rlpf {
     }
 }
 
+/// The particles best first (rewards in the maximised sense; ties go to the
+/// earlier particle), and each particle's rank in that order.
+fn by_reward(rewards: &[f64]) -> (Vec<u32>, Vec<u32>) {
+    let n = rewards.len();
+    let mut order: Vec<u32> = (0..n as u32).collect();
+    order.sort_by(|&a, &b| {
+        rewards[b as usize]
+            .total_cmp(&rewards[a as usize])
+            .then(a.cmp(&b))
+    });
+    let mut rank = vec![0u32; n];
+    for (r, &i) in order.iter().enumerate() {
+        rank[i as usize] = r as u32;
+    }
+    (order, rank)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -889,16 +897,7 @@ mod tests {
             let opt = high_dim_run(d, 3000, seed);
             let (n, x) = (opt.len(), unit(&opt));
             let rewards = opt.particles().rewards();
-            let mut order: Vec<u32> = (0..n as u32).collect();
-            order.sort_by(|&a, &b| {
-                rewards[b as usize]
-                    .total_cmp(&rewards[a as usize])
-                    .then(a.cmp(&b))
-            });
-            let mut rank = vec![0u32; n];
-            for (r, &i) in order.iter().enumerate() {
-                rank[i as usize] = r as u32;
-            }
+            let (order, rank) = by_reward(rewards);
             let tree = Tree::new(&x, d, &rank);
             let mut p = Projected::new(&x, d);
             let (pe, le) =

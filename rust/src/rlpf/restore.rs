@@ -107,13 +107,10 @@ impl Rlpf {
         {
             return bad("a reward lies outside the transform's observed range");
         }
-        if self.best.is_some() != (self.told > 0) || self.told < n as u64 && !sir {
+        // The counters against the particles are checked with the rest of
+        // what only the history explains, in `check_reachable`.
+        if self.best.is_some() != (self.told > 0) {
             return bad("best particle or counters are inconsistent");
-        }
-        // 2^62 trials would take millennia; more is corruption, and would
-        // overflow on the next ask.
-        if self.trials > 1 << 62 || self.told > 1 << 62 {
-            return bad("counters are out of range");
         }
         if let Some(best) = &self.best {
             if best.theta.len() != d || !(b.contains(&best.theta) && best.reward.is_finite()) {
