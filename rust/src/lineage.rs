@@ -173,10 +173,14 @@ impl PartialEq for Lineages {
     }
 }
 
-/// The log-rank weight of rank i (0-based) among `n` ranked tips.
-fn rank_weight(i: usize, n: usize) -> f64 {
-    libm::log(n as f64 + 0.5) - libm::log(i as f64 + 1.0)
-}
+/// The normalised prefix sums of the CMA-ES log-rank weights
+/// ln(n + ½) − ln i over n = 1, 2, 3 ranked tips (tested against that
+/// formula): a constant table, so an ask computes no logarithm.
+const RANK_CDF: [[f64; MU]; MU] = [
+    [1.0, 1.0, 1.0],
+    [0.804_162_859_932_729_5, 1.0, 1.0],
+    [0.637_042_571_241_216_8, 0.921_612_828_679_249_7, 1.0],
+];
 
 impl Lineages {
     /// Lineages founded and retired so far.
@@ -207,16 +211,10 @@ impl Lineages {
         boundary: Boundary,
     ) {
         let n = self.top.len();
-        let total: f64 = (0..n).map(|i| rank_weight(i, n)).sum();
-        let mut z = rng.random::<f64>() * total;
-        let mut pick = self.top[n - 1];
-        for (i, &k) in self.top.iter().enumerate() {
-            z -= rank_weight(i, n);
-            if z < 0.0 {
-                pick = k;
-                break;
-            }
-        }
+        // Lines 14–17 over the ranked tips: invert their cumulative weights.
+        let u: f64 = rng.random();
+        let cumulative = &RANK_CDF[n - 1][..n];
+        let pick = self.top[cumulative.iter().position(|&h| u < h).unwrap_or(n - 1)];
         let d = out.len();
         let lin = &self.live[pick];
         self.work.clear();
@@ -574,6 +572,23 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;
+
+    /// The log-rank weight of rank i (0-based) among `n` ranked tips.
+    fn rank_weight(i: usize, n: usize) -> f64 {
+        libm::log(n as f64 + 0.5) - libm::log(i as f64 + 1.0)
+    }
+
+    #[test]
+    fn the_rank_table_is_the_cma_log_weights() {
+        for n in 1..=MU {
+            let total: f64 = (0..n).map(|i| rank_weight(i, n)).sum();
+            let mut h = 0.0;
+            for i in 0..n {
+                h += rank_weight(i, n) / total;
+                assert!((RANK_CDF[n - 1][i] - h).abs() < 1e-15, "{n} {i}");
+            }
+        }
+    }
 
     #[test]
     fn rank_weights_are_the_cma_log_weights() {
