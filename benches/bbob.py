@@ -362,36 +362,36 @@ def pycma_ipop(problem: Problem, budget: int, seed: int) -> None:
 # name -> function(problem, budget, seed); the figures draw them in this order.
 METHODS: dict[str, Callable[[Problem, int, int], None]] = {
     "rlpf": rlpf_defaults,
+    "rlpf-1": rlpf_with(batch=1),
+    "rlpf-particles": rlpf_with(search="particles"),
     "rlpf-paper": rlpf_paper,
-    "rlpf-lineages": rlpf_with(search="lineages"),
-    "rlpf-lineages-1": rlpf_with(batch=1, search="lineages"),
     "cmaes-ipop": cmaes_ipop,
     "cmaes-bipop": cmaes_bipop,
     "pycma-ipop": pycma_ipop,
     "random": random_search,
 }
-# Option sweeps, run only when named with --methods.
+# Sweeps of the particle search's options, run only when named with --methods.
 EXTRA_METHODS: dict[str, Callable[[Problem, int, int], None]] = {
-    "rlpf-nosharing": rlpf_with(sharing=False),
-    "rlpf-beta5": rlpf_with(beta=5.0),
-    "rlpf-beta100": rlpf_with(beta=100.0),
-    "rlpf-beta300": rlpf_with(beta=300.0),
-    "rlpf-nosharing-beta100": rlpf_with(sharing=False, beta=100.0),
-    "rlpf-nosharing-beta300": rlpf_with(sharing=False, beta=300.0),
-    "rlpf-global": rlpf_with(noise_scale="global"),
-    "rlpf-sir": rlpf_with(variant="sir"),
-    "rlpf-p0": rlpf_with(p_explore=0.0),
-    "rlpf-eps0.1": rlpf_with(eps0=0.1),
-    "rlpf-eps2": rlpf_with(eps0=2.0),
-    "rlpf-shift": rlpf_with(transform="shift"),
+    "rlpf-nosharing": rlpf_with(search="particles", sharing=False),
+    "rlpf-beta5": rlpf_with(search="particles", beta=5.0),
+    "rlpf-beta100": rlpf_with(search="particles", beta=100.0),
+    "rlpf-beta300": rlpf_with(search="particles", beta=300.0),
+    "rlpf-nosharing-beta100": rlpf_with(search="particles", sharing=False, beta=100.0),
+    "rlpf-nosharing-beta300": rlpf_with(search="particles", sharing=False, beta=300.0),
+    "rlpf-global": rlpf_with(search="particles", noise_scale="global"),
+    "rlpf-sir": rlpf_with(search="particles", variant="sir"),
+    "rlpf-p0": rlpf_with(search="particles", p_explore=0.0),
+    "rlpf-eps0.1": rlpf_with(search="particles", eps0=0.1),
+    "rlpf-eps2": rlpf_with(search="particles", eps0=2.0),
+    "rlpf-shift": rlpf_with(search="particles", transform="shift"),
 }
 ALL_METHODS = {**METHODS, **EXTRA_METHODS}
 # Line styles of the standard methods (others cycle through matplotlib's colours).
 STYLES: dict[str, dict[str, Any]] = {
     "rlpf": {"color": "C0", "ls": "-", "lw": 2.5},
-    "rlpf-paper": {"color": "C0", "ls": "--", "lw": 1.8},
-    "rlpf-lineages": {"color": "C4", "ls": "-", "lw": 2.5},
-    "rlpf-lineages-1": {"color": "C4", "ls": ":", "lw": 2.2},
+    "rlpf-1": {"color": "C0", "ls": ":", "lw": 2.2},
+    "rlpf-particles": {"color": "C4", "ls": "-", "lw": 1.8},
+    "rlpf-paper": {"color": "C4", "ls": "--", "lw": 1.8},
     "cmaes-ipop": {"color": "C3", "ls": "-", "lw": 2.5},
     "cmaes-bipop": {"color": "C1", "ls": "--", "lw": 1.8},
     "pycma-ipop": {"color": "C2", "ls": ":", "lw": 2.2},
@@ -399,9 +399,9 @@ STYLES: dict[str, dict[str, Any]] = {
 }
 LABELS = {
     "rlpf": "rlpf defaults",
+    "rlpf-1": "rlpf defaults, one trial per ask",
+    "rlpf-particles": "rlpf search='particles'",
     "rlpf-paper": "rlpf paper",
-    "rlpf-lineages": "rlpf search='lineages'",
-    "rlpf-lineages-1": "rlpf search='lineages', one trial per ask",
     "cmaes-ipop": "CMA-ES IPOP (cmaes)",
     "cmaes-bipop": "CMA-ES BIPOP (cmaes)",
     "pycma-ipop": "CMA-ES IPOP (pycma)",

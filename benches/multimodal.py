@@ -3,7 +3,9 @@
 Functions with several known global optima, from the CEC 2013 niching
 benchmark (X. Li, A. Engelbrecht, M. Epitropakis, "Benchmark functions for CEC
 2013 special session and competition on niching methods for multimodal
-function optimization", 2013), plus a 3D product of its Equal Maxima function.
+function optimization", 2013) at its official budgets and niche radii: F1–F7
+and F10, the ones in one and two dimensions without composition; plus a 3D
+product of its Equal Maxima function.
 For each function, at a fixed budget of evaluations, the *peak ratio* is the
 fraction of global optima found within an accuracy ε of the optimal value,
 counted as in the CEC 2013 code (``how_many_goptima``): the evaluated points
@@ -12,10 +14,10 @@ every point already taken marks a new optimum.
 
 Methods, each over the same budget and seeds, every evaluated point counted:
 
-- RLPF with its defaults (the local noise scale and sharing), asking 20
-  trials at a time;
+- RLPF with its defaults (the lineage search), asking 20 trials at a time;
 - RLPF's own answer, ``opt.modes()``, counted the same way;
-- RLPF without sharing (``sharing=False``), the local noise scale alone;
+- RLPF's particle search (``search="particles"``: the local noise scale and
+  sharing);
 - RLPF as in the paper: the global schedule and no sharing
   (``noise_scale="global", sharing=False``);
 - GRS, global random sampling;
@@ -54,15 +56,38 @@ class Problem:
     budget: int
 
 
+def five_uneven_peak_trap(x: np.ndarray) -> np.ndarray:
+    """CEC 2013 F1 on [0, 30]: piecewise linear, two global optima of value 200 (x = 0, 30)."""
+    t = x[:, 0]
+    pieces = [
+        (t < 2.5, 80.0 * (2.5 - t)),
+        (t < 5.0, 64.0 * (t - 2.5)),
+        (t < 7.5, 64.0 * (7.5 - t)),
+        (t < 12.5, 28.0 * (t - 7.5)),
+        (t < 17.5, 28.0 * (17.5 - t)),
+        (t < 22.5, 32.0 * (t - 17.5)),
+        (t < 27.5, 32.0 * (27.5 - t)),
+    ]
+    return np.select([c for c, _ in pieces], [v for _, v in pieces], 80.0 * (t - 27.5))
+
+
 def equal_maxima(x: np.ndarray) -> np.ndarray:
     """CEC 2013 F2: sin^6(5πx) on [0, 1], five optima of value 1."""
     return np.prod(np.sin(5.0 * np.pi * x) ** 6, axis=1)
 
 
+def uneven_decreasing_maxima(x: np.ndarray) -> np.ndarray:
+    """CEC 2013 F3 on [0, 1]: five peaks of decreasing height, one global of value 1."""
+    t = x[:, 0]
+    envelope = np.exp(-2.0 * np.log(2.0) * ((t - 0.08) / 0.854) ** 2)
+    return envelope * np.sin(5.0 * np.pi * (t**0.75 - 0.05)) ** 6
+
+
 def six_hump_camel(x: np.ndarray) -> np.ndarray:
-    """CEC 2013 F5: the negated six-hump camel back, two optima of value 1.031628453489877."""
+    """CEC 2013 F5: the negated six-hump camel back, two optima of value 1.031628453489877
+    (the competition's code; its report's formula has a stray factor 4)."""
     a, b = x[:, 0], x[:, 1]
-    return -4.0 * ((4.0 - 2.1 * a**2 + a**4 / 3.0) * a**2 + a * b + (4.0 * b**2 - 4.0) * b**2)
+    return -((4.0 - 2.1 * a**2 + a**4 / 3.0) * a**2 + a * b + (4.0 * b**2 - 4.0) * b**2)
 
 
 def shubert(x: np.ndarray) -> np.ndarray:
@@ -72,9 +97,23 @@ def shubert(x: np.ndarray) -> np.ndarray:
     return -np.prod(terms.sum(axis=2), axis=1)
 
 
+def vincent(x: np.ndarray) -> np.ndarray:
+    """CEC 2013 F7: mean of sin(10·ln x_i) on [0.25, 10]², 36 optima of value 1."""
+    return np.mean(np.sin(10.0 * np.log(x)), axis=1)
+
+
+def modified_rastrigin(x: np.ndarray) -> np.ndarray:
+    """CEC 2013 F10: −Σ (10 + 9·cos(2π k_i x_i)), k = (3, 4), on [0, 1]², 12 optima of value −2."""
+    k = np.array([3.0, 4.0])
+    return -np.sum(10.0 + 9.0 * np.cos(2.0 * np.pi * k * x), axis=1)
+
+
+# The CEC 2013 functions with their official budgets (MaxFEs) and niche radii.
 PROBLEMS = [
-    Problem("Equal Maxima 1D (F2)", equal_maxima, [(0.0, 1.0)], 1.0, 5, 0.01, 10_000),
-    Problem("Himmelblau 2D (F4)", himmelblau, [(-6.0, 6.0)] * 2, 200.0, 4, 0.01, 20_000),
+    Problem("Five-uneven-peak trap 1D (F1)", five_uneven_peak_trap, [(0.0, 30.0)], 200.0, 2, 0.01, 50_000),
+    Problem("Equal Maxima 1D (F2)", equal_maxima, [(0.0, 1.0)], 1.0, 5, 0.01, 50_000),
+    Problem("Uneven decreasing maxima 1D (F3)", uneven_decreasing_maxima, [(0.0, 1.0)], 1.0, 1, 0.01, 50_000),
+    Problem("Himmelblau 2D (F4)", himmelblau, [(-6.0, 6.0)] * 2, 200.0, 4, 0.01, 50_000),
     Problem(
         "Six-hump camel 2D (F5)",
         six_hump_camel,
@@ -82,9 +121,11 @@ PROBLEMS = [
         1.031628453489877,
         2,
         0.5,
-        20_000,
+        50_000,
     ),
-    Problem("Shubert 2D (F6)", shubert, [(-10.0, 10.0)] * 2, 186.7309088310239, 18, 0.5, 40_000),
+    Problem("Shubert 2D (F6)", shubert, [(-10.0, 10.0)] * 2, 186.7309088310239, 18, 0.5, 200_000),
+    Problem("Vincent 2D (F7)", vincent, [(0.25, 10.0)] * 2, 1.0, 36, 0.2, 200_000),
+    Problem("Modified Rastrigin 2D (F10)", modified_rastrigin, [(0.0, 1.0)] * 2, -2.0, 12, 0.01, 200_000),
     Problem("Equal Maxima 3D, [0, 0.4]³", equal_maxima, [(0.0, 0.4)] * 3, 1.0, 8, 0.01, 30_000),
 ]
 
@@ -169,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
             for p in PROBLEMS
         ]
     variants = {
-        "RLPF, no sharing": {"sharing": False},
+        "RLPF, search='particles'": {"search": "particles"},
         "RLPF, paper schedule": {"noise_scale": "global", "sharing": False},
     }
     methods = ["RLPF", "RLPF modes()", *variants, "GRS", "CMA-ES IPOP"]

@@ -100,11 +100,12 @@ fn restore_sweep() {
 /// The checkpoint fixtures, one per format version, oldest first; the last
 /// is the version this build writes. Each `.bin` has a `.txt` of what a
 /// reader must find in it.
-const FIXTURES: [(u16, &str); 4] = [
+const FIXTURES: [(u16, &str); 5] = [
     (1, "tests/fixtures/checkpoint-v1"),
     (2, "tests/fixtures/checkpoint-v2"),
     (3, "tests/fixtures/checkpoint-v3"),
     (4, "tests/fixtures/checkpoint-v4"),
+    (5, "tests/fixtures/checkpoint-v5"),
 ];
 
 fn fixture_path(name: &str) -> PathBuf {

@@ -87,9 +87,11 @@ def test_the_readme_table_agrees() -> None:
 
 
 def explicit_defaults() -> dict[str, Any]:
-    """The defaults spelled out, except those refused with the others (SIR's under SIS)."""
+    """The defaults spelled out, except those refused with the others (SIR's under SIS, the
+    particle search's noise options under the lineages)."""
     d = rlpf.DEFAULTS
     refused = {"power", "resampling", "ess_threshold", "capacity", "seed"}
+    refused |= {"eps0", "decay", "noise", "noise_scale"}
     return {p.name: d[p.name] for p in options() if p.name not in refused}
 
 
@@ -104,6 +106,24 @@ def test_the_spelled_out_defaults_are_the_defaults(seed: int) -> None:
         implicit.tell(a, r)
         explicit.tell(b, r)
     assert implicit.to_bytes() == explicit.to_bytes()
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_the_spelled_out_particle_defaults_are_its_defaults(seed: int) -> None:
+    d = rlpf.DEFAULTS
+    noise = {name: d[name] for name in ("eps0", "decay", "noise", "noise_scale")}
+    implicit = rlpf.RLPF(UNIT2, seed=seed, search="particles")
+    explicit = rlpf.RLPF(UNIT2, seed=seed, **{**explicit_defaults(), **noise, "search": "particles"})
+    # The noise options given without a search choose the particle search.
+    chosen = rlpf.RLPF(UNIT2, seed=seed, noise=d["noise"])
+    for _ in range(300):
+        a, b, c = implicit.ask(), explicit.ask(), chosen.ask()
+        np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(a, c)
+        r = float(-np.sum((a - 0.4) ** 2))
+        for opt in (implicit, explicit, chosen):
+            opt.tell(a, r)
+    assert implicit.to_bytes() == explicit.to_bytes() == chosen.to_bytes()
 
 
 def test_sir_defaults_are_the_defaults() -> None:

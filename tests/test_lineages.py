@@ -1,4 +1,4 @@
-"""search="lineages": a (1+1)-CMA-ES per lineage, drawn by the rank of its tip.
+"""search="lineages" (the default): a CMA-ES per lineage, the best tip's sampled, BIPOP restarts.
 
 Margins hold on every seed tried (0-9); the tests use five."""
 
@@ -86,9 +86,9 @@ def test_told_points_never_asked_found_lineages() -> None:
     opt = rlpf.RLPF([[0.0, 1.0]] * 2, seed=0, search="lineages")
     opt.tell(np.array([[0.2, 0.2], [0.8, 0.8]]), np.array([1.0, 2.0]))
     info = opt.lineages
-    assert info is not None and info["founded"] == 2 and info["reward"] == [2.0, 1.0]
-    assert info["sigma"] == [0.2, 0.2]  # SIGMA0 of the width
-    assert rlpf.RLPF([[0.0, 1.0]], seed=0).lineages is None
+    # The best founder is the one exploitation samples: σ0 = 20% of the width, λ0 = 6 at d = 2.
+    assert info == {"founded": 2, "retired": 0, "sigma": 0.2, "population": 6, "reward": 2.0}
+    assert rlpf.RLPF([[0.0, 1.0]], seed=0, search="particles").lineages is None
 
 
 @pytest.mark.parametrize("option", [{"noise_scale": "global"}, {"eps0": 0.1}, {"decay": 0.9}])

@@ -118,7 +118,7 @@ def test_bad_options_name_the_argument(kwargs: dict, fragment: str) -> None:
 
 
 def test_local_scales_shrink_near_a_peak_and_global_has_none() -> None:
-    opt = run(two_peaks, [(0.0, 5.0)], 0, 2000)
+    opt = run(two_peaks, [(0.0, 5.0)], 0, 2000, search="particles")
     scales = opt.scales
     assert scales.shape == (len(opt),)
     assert np.all((scales >= 1e-12) & (scales <= 1.0))

@@ -158,7 +158,16 @@ def test_tiny_weights_are_reported_positive() -> None:
 @pytest.mark.parametrize("beta", [1e-12, 1.0, 300.0])
 @pytest.mark.parametrize("relative", [True, False])
 def test_exponential_transform_at_extreme_beta(beta: float, relative: bool) -> None:
-    opt = rlpf.RLPF([[0.0, 1.0]], seed=5, transform="exp", beta=beta, relative_beta=relative)
+    # The particle search: its asks spread over the spread of rewards, so no weight
+    # underflows at these β (the lineages' children crowd the best tip).
+    opt = rlpf.RLPF(
+        [[0.0, 1.0]],
+        seed=5,
+        transform="exp",
+        beta=beta,
+        relative_beta=relative,
+        search="particles",
+    )
     _run(opt, lambda i, t: 1e6 * float(t[0]) - 5e5, 150)
     assert len(opt) == 150
 

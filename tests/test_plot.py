@@ -70,12 +70,14 @@ def test_one_dimension_against_the_reward() -> None:
 
 
 def test_scales() -> None:
-    opt = _run()
+    opt = _run(search="particles")
     ax = rlpf.plot.scales(opt)
     np.testing.assert_array_equal(np.asarray(ax.collections[0].get_offsets())[:, 1], opt.scales)
     assert ax.get_yscale() == "log"
     flat = rlpf.plot.scales(_run(noise_scale="global"))
     assert "global" in flat.texts[0].get_text()
+    lineages = rlpf.plot.scales(_run()).texts[0].get_text()
+    assert 'search="lineages"' in lineages and "λ = " in lineages
 
 
 def test_cli_plots_a_checkpoint(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

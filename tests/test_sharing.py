@@ -46,7 +46,8 @@ def test_a_rejected_batch_leaves_the_counts() -> None:
 
 def peak_shares(sharing: bool, seed: int) -> float:
     """Share of the particles on the less sampled of two equal peaks."""
-    opt = rlpf.RLPF([(0.0, 5.0)], seed=seed, sharing=sharing)
+    # Sharing divides the particles' weights: the particle search draws parents by them.
+    opt = rlpf.RLPF([(0.0, 5.0)], seed=seed, sharing=sharing, search="particles")
     for _ in range(100):
         x = opt.ask(20)
         opt.tell(x, -np.minimum((x[:, 0] - 1.0) ** 2, (x[:, 0] - 4.0) ** 2))

@@ -66,7 +66,7 @@ class RLPF:
         boundary: str = "reflect",
         noise: str = "gaussian",
         noise_scale: str = "local",
-        search: str = "particles",
+        search: str = "lineages",
         sharing: bool = True,
         maximize: bool = True,
     ) -> RLPF: ...

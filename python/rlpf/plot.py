@@ -193,6 +193,23 @@ def scales(opt: RLPF, ax: Axes | None = None, *, window: int = 50) -> Axes:
     values = np.asarray(opt.scales)
     ax.set_xlabel("particle (tell order)")
     ax.set_ylabel("local noise scale (× ε_n)")
+    lineages = opt.lineages
+    if lineages is not None:
+        now = (
+            f"\nthe best now: σ = {lineages['sigma']:.3g} of the width, λ = {lineages['population']}"
+            if lineages["sigma"] is not None
+            else ""
+        )
+        ax.text(
+            0.5,
+            0.5,
+            'search="lineages": no per-particle noise scale;\neach lineage adapts its own σ and C'
+            + now,
+            ha="center",
+            va="center",
+            transform=ax.transAxes,
+        )
+        return ax
     if len(values) == 0:
         ax.text(
             0.5,

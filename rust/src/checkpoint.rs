@@ -44,7 +44,7 @@ use crate::rlpf::Rlpf;
 /// The first bytes of every checkpoint.
 pub const MAGIC: [u8; 4] = *b"RLPF";
 /// The format version written by this build.
-pub const FORMAT_VERSION: u16 = 4;
+pub const FORMAT_VERSION: u16 = 5;
 const HEADER: usize = 4 + 2 + 8 + 8;
 
 use crate::hash::fnv1a_bytes as fnv1a;

@@ -1,53 +1,68 @@
-//! Lineages: a (1+1)-CMA-ES on every mode the search is refining.
+//! Lineages: a CMA-ES with restarts on every mode the search refines.
 //!
 //! With [`Search::Lineages`] the exploitation step of Algorithm 1 (lines
 //! 14–19: pick a parent through the inverted CDF, perturb it) picks a
-//! *lineage* and perturbs its tip. Every particle that no open ask claims as
-//! a child (each uniform draw of exploration, and any θ the caller tells on
-//! its own) founds a lineage: its tip is that particle, its step size
-//! σ0 = [`SIGMA0`] of each dimension's width, its shape the identity. A child
-//! at least as good as the tip replaces it, as in a (1+1)-ES; every child
-//! stays in the particle set, so `modes()`, the archive and the paper's
-//! counts see every trial.
+//! *lineage* and draws from its search distribution. Every particle that no
+//! open ask claims as a child (each uniform draw of exploration, and any θ
+//! the caller tells on its own) founds a lineage whose *tip* is that
+//! particle. Every child stays in the particle set, so `modes()`, the archive
+//! and the paper's counts see every trial; the tip is the best of them.
 //!
-//! - **Selection.** The [`MU`] best live tips carry the CMA-ES
-//!   log-rank weights ln(μ + ½) − ln i (64%, 28% and 8% for μ = 3), the
-//!   others weigh 0: pressure that is invariant to every monotone transform
-//!   of the reward and that grows as the best tips close in, where weights
-//!   over every particle let thousands of near-equal particles and the trail
-//!   of each lineage dilute it.
-//! - **Step size and shape** (Igel, Suttorp & Hansen 2006, "A computational
-//!   efficient covariance matrix update and a (1+1)-CMA for evolution
-//!   strategies"): the smoothed success rate p ← (1 − c_p)p + c_p·[success]
-//!   with c_p = 1/12 sets σ ← σ·exp((p − 2/11)/(d_σ(1 − 2/11))),
-//!   d_σ = 1 + d/2; a success while p < 0.44 updates the Cholesky factor
-//!   A ← √(1−c⁺)A + √(1−c⁺)/‖z‖²·(√(1 + c⁺‖z‖²/(1−c⁺)) − 1)·(Az)zᵀ with
-//!   c⁺ = 2/(d² + 6), so C = AAᵀ learns the local shape in O(d²) a trial.
-//!   A failure worse than the tip's fifth ancestor applies the active
-//!   (negative) update of Arnold & Hansen (2010), c⁻ = 0.4/(d^1.6 + 1),
-//!   clamped to 0.5/(‖z‖² − 1) so that C stays positive definite. A is
-//!   allocated at the first update: most lineages never succeed.
-//! - **Retirement.** A lineage whose step has collapsed (σ times the longest
-//!   axis of A below [`TOL_X`] of the width), or whose tip has not improved
-//!   by more than [`TOL_F`] of its own magnitude for [`PATIENCE`] +
-//!   [`PATIENCE_PER_DIM`]·d of its
-//!   children (ties do not count: a plateau retires too), is retired: its tip stays a particle, and its share of the
-//!   effort passes to the next best lineage and to exploration. This is what
-//!   moves the search on from a mode that is done (the role of restarts in
-//!   IPOP-CMA-ES, Auger & Hansen 2005). At most [`MAX_LIVE`] lineages are
+//! - **Selection.** Exploitation samples the running lineage with the best
+//!   tip: one run at a time, as in IPOP-CMA-ES, for one trial per ask and
+//!   for batches up to 2λ (one generation takes the whole batch). A batch
+//!   larger than that runs several lineages at once, each with its own
+//!   generation. When none runs, the next starts from a waiting founder
+//!   drawn by the rank of its tip with the CMA-ES log-rank weights
+//!   ln(n + ½) − ln i: restarts favour what exploration found best without
+//!   all starting in the one basin where the best founders crowd. Pressure
+//!   that is invariant to every monotone transform of the reward, where
+//!   weights over every particle let thousands of near-equal particles
+//!   dilute it. (Sharing the draws among the three best tips, 64/28/8%,
+//!   cost 1.6× CMA-ES's evaluations on the 20-D sphere and 0.17 of the bbob
+//!   ECDF at d = 20: a population run needs its draws in a row.)
+//! - **Search distribution.** A lineage starts when it is first drawn: a
+//!   (μ/μ_w, λ)-CMA-ES (Hansen 2016, "The CMA evolution strategy: a
+//!   tutorial", the default constants) with its mean at the tip. Its
+//!   children are told in any order and any batch: each told child joins
+//!   the current generation with its step y = (θ − m)/σ measured from the
+//!   mean *now*, its Mahalanobis length clipped to √d + 2d/(d + 2) as for an
+//!   injected solution (Hansen 2011, "Injecting external solutions into
+//!   CMA-ES"), so a child asked before the last update, or reflected at the
+//!   bounds, moves the mean no more than a sample would. Once λ children
+//!   are told, the mean, the paths, C (rank-one and rank-μ) and σ
+//!   (cumulative step-size adaptation) are updated and C is refactored
+//!   (Cholesky, C = AAᵀ). Non-elitist: a lucky noisy draw is one of λ ranks,
+//!   not a tip the search cannot leave.
+//! - **Restarts** (BIPOP, Hansen 2009, "Benchmarking a BI-population CMA-ES
+//!   on the BBOB-2009 function testbed"). A lineage retires when its step
+//!   has collapsed (σ times the longest axis of C below [`TOL_X`] of the
+//!   width), when its generations' best rewards have stayed within [`TOL_F`]
+//!   of the tip's magnitude for 10 + ⌈30d/λ⌉ generations, when C's condition
+//!   exceeds [`MAX_COND`], or when its tip has not improved for
+//!   120 + ⌈30d/λ⌉ generations. Its tip stays a particle, and its share of
+//!   the effort passes to the next best lineage and to exploration, which
+//!   keeps founding new ones. Each start takes the regime that has spent
+//!   fewer trials so far: the large one doubles λ from λ0 = 4 + ⌊3 ln d⌋ at
+//!   each of its starts (IPOP: Auger & Hansen 2005, the population that
+//!   smooths Rastrigin-like landscapes) with σ0 = [`SIGMA0`]; the small one
+//!   draws λ = ⌊λ0·(λ_L/(2λ0))^(U²)⌋ and σ0 = [`SIGMA0`]·10^(−2U), U ~ U(0,1)
+//!   (many short local searches, the ones that find separate modes).
+//! - **Duplicates.** A lineage whose tip comes within [`DUPLICATE_STEPS`] of
+//!   its steps of a converged mode's tip at least as good, once its steps are
+//!   below [`DUPLICATE_SIGMA`] of the width, retires without counting as a
+//!   mode: each mode is refined once. At most [`MAX_LIVE`] lineages are
 //!   live; a new one beyond that displaces the worst.
 //!
-//!   A lineage whose tip comes within [`DUPLICATE_STEPS`] of its steps of a
-//!   better tip, live or retired as converged, is a duplicate of that mode
-//!   and retires too, so that each mode is refined once.
+//! A child is matched to its lineage through the θ it was asked with, as in
+//! [`crate::local_scale`].
 //!
-//! The step actually taken is what the updates learn from: a child that the
-//! bounds reflected updates σ but not A. A child is matched to its lineage
-//! through the θ it was asked with, as in [`crate::local_scale`].
-//!
-//! Cost: O(d) per ask and tell, O(d²) where A exists; O(MAX_LIVE) when a tip
-//! changes (the ranking); memory O(d) per live lineage, O(d²) for one with
-//! a shape, and O(d) per open ask.
+//! Cost: O(d²) per ask and tell (A·z, A⁻¹·y) and O(μd² + d³) per generation
+//! of λ ≥ 4 + ⌊3 ln d⌋ tells (the covariance update and its Cholesky factor);
+//! O(MAX_LIVE) when a tip changes (the ranking). Memory: O(d) per lineage
+//! that has not started, 3d² + (λ + 3)d + λ words for one that has (C, A,
+//! A⁻¹; mean and paths; the generation's steps and rewards), and two words
+//! per open ask.
 
 use alloc::collections::VecDeque;
 use alloc::vec::Vec;
@@ -64,41 +79,43 @@ pub enum Search {
     /// A particle drawn in proportion to g(R) through the CDF of every
     /// particle, perturbed by the noise (the paper's Algorithm 1, with the
     /// noise scale of [`crate::NoiseScale`]).
-    #[default]
     Particles,
-    /// A lineage drawn by the rank of its tip, perturbed by its own
-    /// (1+1)-CMA-ES step (this module).
+    /// The lineage of the best tip, sampled from its own CMA-ES
+    /// distribution, restarted BIPOP-style (this module): the default, for
+    /// what it finds per trial (the README's bbob, multimodal and Gymnasium
+    /// benchmarks).
+    #[default]
     Lineages,
 }
 
-/// Live tips that carry a selection weight.
-pub const MU: usize = 3;
 /// The most live lineages at once.
 pub const MAX_LIVE: usize = 64;
-/// The initial step size, as a fraction of each dimension's width.
+/// The initial step size of the large regime, a fraction of each width.
 pub const SIGMA0: f64 = 0.2;
 /// A step below this fraction of the width retires the lineage.
 pub const TOL_X: f64 = 1e-12;
-/// An improvement below this fraction of the tip's reward is none.
+/// A range of rewards below this fraction of the tip's is flat.
 pub const TOL_F: f64 = 1e-12;
-/// Children without an improvement after which a lineage retires, plus
-/// [`PATIENCE_PER_DIM`] per dimension: long enough for σ to shrink from
-/// [`SIGMA0`] by a factor 10³ on failures alone.
-pub const PATIENCE: u64 = 100;
-/// See [`PATIENCE`].
-pub const PATIENCE_PER_DIM: u64 = 20;
-/// A lineage within this many of its steps of a better tip is a duplicate.
+/// A covariance whose condition number exceeds this retires the lineage.
+pub const MAX_COND: f64 = 1e14;
+/// The large regime doubles λ at most this many times (λ ≤ 256·λ0).
+pub const MAX_DOUBLINGS: u32 = 8;
+/// A lineage within this many of its steps of a better mode is a duplicate…
 pub const DUPLICATE_STEPS: f64 = 3.0;
+/// …once its step is below this fraction of the width.
+pub const DUPLICATE_SIGMA: f64 = 0.01;
 /// The most open asks remembered, as in [`crate::local_scale::MAX_PENDING`].
 pub const MAX_PENDING: usize = 1 << 12;
 
-const P_TARGET: f64 = 2.0 / 11.0;
-const C_P: f64 = 1.0 / 12.0;
-const P_THRESH: f64 = 0.44;
-const ANCESTORS: usize = 5;
+// σ beyond the box's width only folds steps back at the bounds.
 const MAX_SIGMA: f64 = 1.0;
 
-/// One (1+1)-CMA-ES: its tip, step size, success rate and shape.
+/// The default population λ0 = 4 + ⌊3 ln d⌋.
+pub fn default_population(d: usize) -> u32 {
+    4 + (3.0 * libm::log(d.max(1) as f64)) as u32
+}
+
+/// One lineage: its tip and, once started, its CMA-ES.
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct Lineage {
@@ -106,81 +123,81 @@ pub(crate) struct Lineage {
     tip: Vec<f64>,
     // In the internal, maximised sense.
     reward: f64,
+    run: Option<Run>,
+}
+
+/// A (μ/μ_w, λ)-CMA-ES in the coordinates θ/width.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub(crate) struct Run {
+    mean: Vec<f64>,
     sigma: f64,
-    p_succ: f64,
-    // A factor of C = AAᵀ and its inverse, row-major d×d, and the evolution
-    // path; all three empty while C is the identity.
+    lambda: u32,
+    large: bool,
+    // C, row-major d×d; its lower Cholesky factor A and A⁻¹ are derived
+    // from it (recomputed on restore, not stored).
+    c: Vec<f64>,
+    #[cfg_attr(feature = "serde", serde(skip))]
     a: Vec<f64>,
+    #[cfg_attr(feature = "serde", serde(skip))]
     a_inv: Vec<f64>,
-    path: Vec<f64>,
-    // The rewards of the last tips it replaced, oldest first.
-    ancestors: Vec<f64>,
-    // Children told since the tip last improved by more than TOL_F.
+    p_sigma: Vec<f64>,
+    p_c: Vec<f64>,
+    // The steps (d each) and rewards of the children told this generation,
+    // and its children asked but not told yet.
+    ys: Vec<f64>,
+    rs: Vec<f64>,
+    open: u64,
+    generation: u64,
+    // The best and the worst reward of each of the last generations, oldest
+    // first.
+    history: VecDeque<f64>,
+    // The tip's reward at the last update, and generations since it rose.
+    last: f64,
     stalled: u64,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-struct Pending {
-    key: u64,
-    lineage: u64,
-    // σ at the ask: the step in units of σ is what the shape learns from.
-    sigma: f64,
-    // The tip's reward at the ask: a child succeeds against the parent it
-    // was drawn from, even when a sibling of its batch has moved the tip.
-    parent: f64,
-    // Whether the bounds changed the step (then only σ learns from it).
-    folded: bool,
-}
-
-/// The live lineages, their ranking and the open asks.
+/// The live lineages, their ranking, the open asks and the restart regimes.
 #[derive(Debug, Clone, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct Lineages {
     live: Vec<Lineage>,
-    // Indices into `live` of the MU best tips, best first.
-    top: Vec<usize>,
+    // The index into `live` of the best tip.
+    best: Option<usize>,
     next_id: u64,
-    pending: VecDeque<Pending>,
-    // The step A·z of each open ask in units of σ and of the width, d per
-    // entry, in the order of `pending`.
-    zs: VecDeque<f64>,
+    // Each open ask: its θ's key, its lineage's id and its generation.
+    pending: VecDeque<(u64, u64, u64)>,
     founded: u64,
     retired: u64,
+    started: u64,
+    // Starts of the large regime after the first, and the trials told to
+    // each regime (large, small).
+    doublings: u32,
+    spent: [u64; 2],
     // The tips of the last lineages retired as converged (at most MAX_LIVE),
     // for the duplicate test.
     done: VecDeque<(Vec<f64>, f64)>,
-    // The step of the ask or tell in progress, and a work vector.
-    #[cfg_attr(feature = "serde", serde(skip))]
-    scratch: Vec<f64>,
     #[cfg_attr(feature = "serde", serde(skip))]
     work: Vec<f64>,
 }
 
 use crate::hash::theta_key as key;
 
-// The scratch buffers are work space, not state.
+// The work buffer is scratch space, not state.
 impl PartialEq for Lineages {
     fn eq(&self, o: &Self) -> bool {
         self.live == o.live
-            && self.top == o.top
+            && self.best == o.best
             && self.next_id == o.next_id
             && self.pending == o.pending
-            && self.zs == o.zs
             && self.founded == o.founded
             && self.retired == o.retired
+            && self.started == o.started
+            && self.doublings == o.doublings
+            && self.spent == o.spent
             && self.done == o.done
     }
 }
-
-/// The normalised prefix sums of the CMA-ES log-rank weights
-/// ln(n + ½) − ln i over n = 1, 2, 3 ranked tips (tested against that
-/// formula): a constant table, so an ask computes no logarithm.
-const RANK_CDF: [[f64; MU]; MU] = [
-    [1.0, 1.0, 1.0],
-    [0.804_162_859_932_729_5, 1.0, 1.0],
-    [0.637_042_571_241_216_8, 0.921_612_828_679_249_7, 1.0],
-];
 
 impl Lineages {
     /// Lineages founded and retired so far.
@@ -188,21 +205,42 @@ impl Lineages {
         (self.founded, self.retired)
     }
 
-    /// Each live lineage's step size σ (fraction of the width) and tip reward
-    /// (internal sense), best first.
-    pub(crate) fn summary(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
-        self.top
-            .iter()
-            .map(|&i| (self.live[i].sigma, self.live[i].reward))
+    /// The best live lineage's step size σ (a fraction of the width; the σ
+    /// of the large regime, for one not started), population λ and tip
+    /// reward (internal sense).
+    pub(crate) fn summary(&self) -> Option<(f64, u32, f64)> {
+        self.best
+            .or_else(|| self.ranked().first().copied())
+            .map(|i| {
+                let l = &self.live[i];
+                match &l.run {
+                    Some(run) => (run.sigma, run.lambda, l.reward),
+                    None => (SIGMA0, default_population(l.tip.len()), l.reward),
+                }
+            })
     }
 
     /// Whether exploitation has a lineage to draw.
     pub(crate) fn can_exploit(&self) -> bool {
-        !self.top.is_empty()
+        !self.live.is_empty()
     }
 
-    /// Lines 14–19 with lineages: draws a lineage by rank and writes its
-    /// tip plus σ·A·z (per dimension scaled by the width) into `out`.
+    /// The lineages waiting to start, by tip, best first (ties: the older
+    /// first).
+    fn ranked(&self) -> Vec<usize> {
+        let mut order: Vec<usize> = (0..self.live.len())
+            .filter(|&i| self.live[i].run.is_none())
+            .collect();
+        order.sort_by(|&a, &b| {
+            let (x, y) = (&self.live[a], &self.live[b]);
+            y.reward.total_cmp(&x.reward).then(x.id.cmp(&y.id))
+        });
+        order
+    }
+
+    /// Lines 14–19 with lineages: writes a sample of the best lineage's
+    /// distribution, m + σ·A·z per dimension scaled by the
+    /// width, into `out`.
     pub(crate) fn ask<R: Rng + ?Sized>(
         &mut self,
         rng: &mut R,
@@ -210,33 +248,52 @@ impl Lineages {
         bounds: &Bounds,
         boundary: Boundary,
     ) {
-        let n = self.top.len();
-        // Lines 14–17 over the ranked tips: invert their cumulative weights.
-        let u: f64 = rng.random();
-        let cumulative = &RANK_CDF[n - 1][..n];
-        let pick = self.top[cumulative.iter().position(|&h| u < h).unwrap_or(n - 1)];
+        // Lines 14–17: the running lineage with the best tip, its generation
+        // ended first if λ children are in; once 2λ are out, the next one
+        // with room, or a new run, so that a batch larger than 2λ runs
+        // several lineages at once (see the module).
+        let pick = loop {
+            let Some(b) = self.best else {
+                match self.founder(rng) {
+                    Some(f) => break self.begin(f, rng),
+                    None => {
+                        // Every lineage retired just now: this draw explores.
+                        bounds.sample_uniform(rng, out);
+                        return;
+                    }
+                }
+            };
+            let (told, open, lambda) = self.live[b].run.as_ref().map_or((0, 0, 0), |r| {
+                (r.rs.len() as u64, r.open, u64::from(r.lambda))
+            });
+            if told >= lambda && self.conclude(b, bounds) {
+                continue;
+            }
+            if told + open < 2 * lambda {
+                break b;
+            }
+            if let Some(k) = self.with_room() {
+                break k;
+            }
+            match self.founder(rng) {
+                Some(f) => break self.begin(f, rng),
+                None => break b,
+            }
+        };
         let d = out.len();
-        let lin = &self.live[pick];
         self.work.clear();
         for _ in 0..d {
             let v: f64 = rng.sample(StandardNormal);
             self.work.push(v);
         }
-        self.scratch.clear();
-        if lin.a.is_empty() {
-            self.scratch.extend_from_slice(&self.work);
-        } else {
-            let z = &self.work;
-            self.scratch
-                .extend((0..d).map(|j| (0..d).map(|k| lin.a[j * d + k] * z[k]).sum::<f64>()));
-        }
-        let mut folded = false;
+        let lin = &self.live[pick];
+        let Some(run) = &lin.run else { return };
         for j in 0..d {
-            let y = self.scratch[j];
+            // A is lower triangular: row j needs z_0 … z_j.
+            let y: f64 = (0..=j).map(|k| run.a[j * d + k] * self.work[k]).sum();
             let (lo, hi) = (bounds.low()[j], bounds.high()[j]);
-            let mut x = lin.tip[j] + lin.sigma * bounds.width(j) * y;
+            let mut x = run.mean[j] + run.sigma * bounds.width(j) * y;
             if !(x >= lo && x <= hi) {
-                folded = true;
                 x = match boundary {
                     Boundary::Clip => x.clamp(lo, hi),
                     _ if x.is_finite() => reflect(x, lo, hi),
@@ -244,43 +301,92 @@ impl Lineages {
                 };
             }
             out[j] = if x.is_nan() {
-                lin.tip[j]
+                run.mean[j]
             } else {
                 x.clamp(lo, hi)
             };
         }
+        let entry = (key(out), lin.id, run.generation);
         if self.pending.len() == MAX_PENDING {
-            self.pending.pop_front();
-            self.zs.drain(..d);
+            // A forgotten ask of the current generation is no longer awaited.
+            if let Some((_, id, g)) = self.pending.pop_front() {
+                self.close(id, g);
+            }
         }
-        self.pending.push_back(Pending {
-            key: key(out),
-            lineage: lin.id,
-            sigma: lin.sigma,
-            parent: lin.reward,
-            folded,
-        });
-        self.zs.extend(self.scratch.iter().copied());
+        self.pending.push_back(entry);
+        if let Some(run) = &mut self.live[pick].run {
+            run.open += 1;
+        }
     }
 
-    /// A told particle (θ, internal reward r): a child updates its lineage,
-    /// any other θ founds one.
+    /// A new run at `tip` in the regime that has spent fewer trials (the
+    /// first run in the large one, with λ0).
+    fn start<R: Rng + ?Sized>(&mut self, rng: &mut R, tip: &[f64]) -> Run {
+        let d = tip.len();
+        let base = default_population(d);
+        let large = self.started == 0 || self.spent[1] >= self.spent[0];
+        let (lambda, sigma) = if large {
+            if self.started > 0 {
+                self.doublings = (self.doublings + 1).min(MAX_DOUBLINGS);
+            }
+            (base << self.doublings, SIGMA0)
+        } else {
+            let u: f64 = rng.random();
+            let ratio = f64::from(base << self.doublings) / (2.0 * f64::from(base));
+            let lambda = (f64::from(base) * libm::pow(ratio, u * u)) as u32;
+            (lambda.max(2), SIGMA0 * libm::pow(10.0, -2.0 * u))
+        };
+        self.started += 1;
+        let mut eye = alloc::vec![0.0; d * d];
+        for i in 0..d {
+            eye[i * d + i] = 1.0;
+        }
+        Run {
+            mean: tip.to_vec(),
+            sigma,
+            lambda,
+            large,
+            c: eye.clone(),
+            a: eye.clone(),
+            a_inv: eye,
+            p_sigma: alloc::vec![0.0; d],
+            p_c: alloc::vec![0.0; d],
+            ys: Vec::new(),
+            rs: Vec::new(),
+            open: 0,
+            generation: 0,
+            history: VecDeque::new(),
+            last: f64::NEG_INFINITY,
+            stalled: 0,
+        }
+    }
+
+    /// A told particle (θ, internal reward r): a child joins its lineage's
+    /// generation, any other θ founds a lineage.
     pub(crate) fn told(&mut self, theta: &[f64], r: f64, bounds: &Bounds) {
-        let d = theta.len();
         let k = key(theta);
-        let found = crate::hash::find_open(&self.pending, |p| p.key == k);
-        let child = found.and_then(|i| {
-            let p = self.pending.remove(i)?;
-            self.scratch.clear();
-            self.scratch.extend(self.zs.drain(i * d..(i + 1) * d));
-            self.live
-                .iter()
-                .position(|l| l.id == p.lineage)
-                .map(|j| (j, p))
-        });
+        let child = crate::hash::find_open(&self.pending, |p| p.0 == k)
+            .and_then(|i| self.pending.remove(i))
+            .and_then(|(_, id, g)| {
+                self.close(id, g);
+                self.live.iter().position(|l| l.id == id && l.run.is_some())
+            });
         match child {
-            Some((j, p)) => self.update(j, theta, r, p, bounds),
+            Some(j) => self.update(j, theta, r, bounds),
             None => self.found(theta, r),
+        }
+    }
+
+    /// An ask of lineage `id` in generation `g` is no longer open.
+    fn close(&mut self, id: u64, g: u64) {
+        if let Some(run) = self
+            .live
+            .iter_mut()
+            .find(|l| l.id == id)
+            .and_then(|l| l.run.as_mut())
+            .filter(|run| run.generation == g)
+        {
+            run.open = run.open.saturating_sub(1);
         }
     }
 
@@ -289,13 +395,7 @@ impl Lineages {
             id: self.next_id,
             tip: theta.to_vec(),
             reward: r,
-            sigma: SIGMA0,
-            p_succ: P_TARGET,
-            a: Vec::new(),
-            a_inv: Vec::new(),
-            path: Vec::new(),
-            ancestors: Vec::new(),
-            stalled: 0,
+            run: None,
         };
         self.next_id += 1;
         self.founded += 1;
@@ -318,140 +418,223 @@ impl Lineages {
         self.rank();
     }
 
-    /// A child of lineage `j` told: the success rule, the shape, the tip.
-    /// `scratch` holds the child's step y = A·z (in units of σ and width).
-    fn update(&mut self, j: usize, theta: &[f64], r: f64, asked: Pending, bounds: &Bounds) {
-        let d = theta.len() as f64;
-        let (y, work) = (&self.scratch, &mut self.work);
+    /// A child of the started lineage `j` told: the tip, the generation and,
+    /// once λ children are in, the update and the retirement tests.
+    fn update(&mut self, j: usize, theta: &[f64], r: f64, bounds: &Bounds) {
+        let d = theta.len();
         let lin = &mut self.live[j];
-        let success = r >= asked.parent;
-        lin.p_succ = (1.0 - C_P) * lin.p_succ + if success { C_P } else { 0.0 };
-        let damp = 1.0 + d / 2.0;
-        lin.sigma = (lin.sigma * libm::exp((lin.p_succ - P_TARGET) / (damp * (1.0 - P_TARGET))))
-            .min(MAX_SIGMA);
-        // The shape learns only from steps the bounds left alone, taken at
-        // the σ the tip still has (a batch may have moved it since the ask).
-        let learn = !asked.folded && asked.sigma > 0.0;
-        if success && learn {
-            lin.learn_success(y, work);
-        }
-        if success && r >= lin.reward {
-            if r - lin.reward > TOL_F * libm::fabs(lin.reward) {
-                lin.stalled = 0;
-            } else {
-                lin.stalled += 1;
-            }
-            if lin.ancestors.len() == ANCESTORS {
-                lin.ancestors.remove(0);
-            }
-            lin.ancestors.push(lin.reward);
+        let better = r > lin.reward;
+        if better {
             lin.tip.clear();
             lin.tip.extend_from_slice(theta);
             lin.reward = r;
-        } else {
-            lin.stalled += 1;
-            if !success && learn && lin.ancestors.len() == ANCESTORS && r < lin.ancestors[0] {
-                lin.learn_failure(y, work);
-            }
         }
-        let patience = PATIENCE + PATIENCE_PER_DIM * theta.len() as u64;
-        let step = lin.sigma * lin.longest_axis();
-        if step < TOL_X || lin.stalled >= patience {
-            let done = self.live.swap_remove(j);
+        let Some(run) = &mut lin.run else { return };
+        self.spent[usize::from(!run.large)] += 1;
+        // The step from the mean now, clipped in C's metric (see the module).
+        let start = run.ys.len();
+        run.ys
+            .extend((0..d).map(|k| (theta[k] - run.mean[k]) / (run.sigma * bounds.width(k))));
+        let y = &mut run.ys[start..];
+        let length = libm::sqrt(
+            (0..d)
+                .map(|i| {
+                    let v: f64 = (0..=i).map(|k| run.a_inv[i * d + k] * y[k]).sum();
+                    v * v
+                })
+                .sum(),
+        );
+        let cap = libm::sqrt(d as f64) + 2.0 * d as f64 / (d as f64 + 2.0);
+        if length > cap {
+            y.iter_mut().for_each(|v| *v *= cap / length);
+        }
+        run.rs.push(r);
+        // A generation ends once λ children are told and none of it is still
+        // out, so a batch larger than λ makes one generation; an ask once λ
+        // are told ends it too (see `ask`), so asks never told back, or kept
+        // out by parallel workers, do not hold it up.
+        let ready = run.rs.len() as u64 >= u64::from(run.lambda) && run.open == 0;
+        if !(ready && self.conclude(j, bounds)) && better {
+            self.rank();
+        }
+    }
+
+    /// Ends the generation of the started lineage `j`: the update, then the
+    /// retirement tests. True if it retired (the ranking is updated then).
+    fn conclude(&mut self, j: usize, bounds: &Bounds) -> bool {
+        let lin = &mut self.live[j];
+        let Some(run) = &mut lin.run else {
+            return false;
+        };
+        let d = run.mean.len();
+        run.generation(&mut self.work, lin.reward, bounds);
+        let converged = run.finished(d, lin.reward);
+        let step = run.step();
+        if !(converged || step < DUPLICATE_SIGMA && self.duplicate(j, step, bounds)) {
+            return false;
+        }
+        let done = self.live.swap_remove(j);
+        if converged {
             if self.done.len() == MAX_LIVE {
                 self.done.pop_front();
             }
             self.done.push_back((done.tip, done.reward));
-            self.retired += 1;
-        } else if success && r >= self.live[j].reward && self.duplicate(j, step, bounds) {
-            self.live.swap_remove(j);
-            self.retired += 1;
         }
+        self.retired += 1;
         self.rank();
+        true
     }
 
-    /// Whether lineage `j`, after a success with step length `step`, has come
-    /// within [`DUPLICATE_STEPS`] steps of a tip at least as good (live, or
-    /// retired as converged): it is refining a mode another lineage has, so
-    /// its effort goes elsewhere. Distances are in units of each width.
+    /// Whether lineage `j`, with step length `step`, has come within
+    /// [`DUPLICATE_STEPS`] steps of a converged mode's tip at least as good.
+    /// Distances are in units of each width.
     fn duplicate(&self, j: usize, step: f64, bounds: &Bounds) -> bool {
         let lin = &self.live[j];
         let reach = DUPLICATE_STEPS * step;
-        let near = |tip: &[f64]| {
-            let d2: f64 = tip
-                .iter()
-                .zip(&lin.tip)
-                .enumerate()
-                .map(|(k, (a, b))| {
-                    let u = (a - b) / bounds.width(k);
-                    u * u
-                })
-                .sum();
-            d2 < reach * reach
-        };
-        let live = self.live.iter().enumerate().any(|(i, o)| {
-            i != j
-                && (o.reward > lin.reward || o.reward == lin.reward && o.id < lin.id)
-                && near(&o.tip)
-        });
-        live || self
-            .done
-            .iter()
-            .any(|(tip, r)| *r >= lin.reward && near(tip))
+        self.done.iter().any(|(tip, r)| {
+            *r >= lin.reward && {
+                let d2: f64 = tip
+                    .iter()
+                    .zip(&lin.tip)
+                    .enumerate()
+                    .map(|(k, (a, b))| {
+                        let u = (a - b) / bounds.width(k);
+                        u * u
+                    })
+                    .sum();
+                d2 < reach * reach
+            }
+        })
     }
 
-    /// The MU best live tips, best first (ties: the older lineage first).
-    fn rank(&mut self) {
-        self.top.clear();
-        for i in 0..self.live.len() {
-            let better = |a: usize, b: usize| {
+    /// A running lineage with room in its generation (fewer than 2λ told or
+    /// out), the best tip first.
+    fn with_room(&self) -> Option<usize> {
+        (0..self.live.len())
+            .filter(|&i| {
+                self.live[i]
+                    .run
+                    .as_ref()
+                    .is_some_and(|r| r.rs.len() as u64 + r.open < 2 * u64::from(r.lambda))
+            })
+            .reduce(|a, b| {
                 let (x, y) = (&self.live[a], &self.live[b]);
-                x.reward > y.reward || x.reward == y.reward && x.id < y.id
-            };
-            let at = self
-                .top
-                .iter()
-                .position(|&t| better(i, t))
-                .unwrap_or(self.top.len());
-            if at < MU {
-                self.top.insert(at, i);
-                self.top.truncate(MU);
+                if y.reward > x.reward || y.reward == x.reward && y.id < x.id {
+                    b
+                } else {
+                    a
+                }
+            })
+    }
+
+    /// Starts the waiting lineage `f`; returns it.
+    fn begin<R: Rng + ?Sized>(&mut self, f: usize, rng: &mut R) -> usize {
+        let tip = core::mem::take(&mut self.live[f].tip);
+        let run = self.start(rng, &tip);
+        self.live[f].tip = tip;
+        self.live[f].run = Some(run);
+        self.rank();
+        f
+    }
+
+    /// The running lineage with the best tip (ties: the older), None while
+    /// none runs.
+    fn rank(&mut self) {
+        self.best = (0..self.live.len())
+            .filter(|&i| self.live[i].run.is_some())
+            .reduce(|a, b| {
+                let (x, y) = (&self.live[a], &self.live[b]);
+                if y.reward > x.reward || y.reward == x.reward && y.id < x.id {
+                    b
+                } else {
+                    a
+                }
+            });
+    }
+
+    /// The founder the next run starts from: a waiting lineage drawn by the
+    /// rank of its tip with the CMA-ES log-rank weights ln(n + ½) − ln i,
+    /// so restarts favour what exploration found best without all starting
+    /// in the one basin where the best founders crowd.
+    fn founder<R: Rng + ?Sized>(&self, rng: &mut R) -> Option<usize> {
+        let order = self.ranked();
+        let n = order.len() as f64;
+        let weight = |i: usize| libm::log(n + 0.5) - libm::log(i as f64 + 1.0);
+        let total: f64 = (0..order.len()).map(weight).sum();
+        let mut u = rng.random::<f64>() * total;
+        for (i, &k) in order.iter().enumerate() {
+            u -= weight(i);
+            if u < 0.0 {
+                return Some(k);
             }
         }
+        order.last().copied()
+    }
+
+    /// Recomputes what a checkpoint does not store: each run's Cholesky
+    /// factor. False if some C has none (a damaged checkpoint).
+    #[cfg(feature = "serde")]
+    pub(crate) fn rederive(&mut self) -> bool {
+        self.live
+            .iter_mut()
+            .filter_map(|l| l.run.as_mut())
+            .all(|run| {
+                let d = run.mean.len();
+                run.a.resize(d * d, 0.0);
+                run.a_inv.resize(d * d, 0.0);
+                cholesky(&run.c, &mut run.a, &mut run.a_inv)
+            })
     }
 
     /// Whether the state is one valid calls make, for particles in `bounds`
-    /// with dimension `d`; used after decoding.
+    /// with dimension `d`; used after decoding (before [`Self::rederive`]).
     #[cfg(feature = "serde")]
     pub(crate) fn is_consistent(&self, bounds: &Bounds) -> bool {
         let d = bounds.dim();
         let mut copy = self.clone();
         copy.rank();
-        copy.top == self.top
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        let base = default_population(d);
+        copy.best == self.best
             && self.live.len() <= MAX_LIVE
             && self.pending.len() <= MAX_PENDING
-            && self.zs.len() == self.pending.len() * d
-            && self.zs.iter().all(|z| z.is_finite())
-            && self.pending.iter().all(|p| p.lineage < self.next_id)
+            && self.pending.iter().all(|p| p.1 < self.next_id)
             && self.retired <= self.founded
+            && self.founded <= self.next_id
             && self.live.len() as u64 <= self.founded - self.retired
+            && self.started <= self.founded
+            && self.doublings <= MAX_DOUBLINGS
             && self.live.iter().all(|l| {
                 l.id < self.next_id
+                    && l.tip.len() == d
                     && bounds.contains(&l.tip)
                     && l.reward.is_finite()
-                    && l.sigma > 0.0
-                    && l.sigma <= MAX_SIGMA
-                    && (0.0..=1.0).contains(&l.p_succ)
-                    && (l.a.is_empty() && l.a_inv.is_empty() && l.path.is_empty()
-                        || l.a.len() == d * d && l.a_inv.len() == d * d && l.path.len() == d)
-                    && l.a
-                        .iter()
-                        .chain(&l.a_inv)
-                        .chain(&l.path)
-                        .all(|v| v.is_finite())
-                    && l.tip.len() == d
-                    && l.ancestors.len() <= ANCESTORS
-                    && l.ancestors.iter().all(|v| v.is_finite())
+                    && l.run.as_ref().is_none_or(|run| {
+                        run.mean.len() == d
+                            && bounds.contains(&run.mean)
+                            && run.sigma > 0.0
+                            && run.sigma <= MAX_SIGMA
+                            && (2..=base << MAX_DOUBLINGS).contains(&run.lambda)
+                            && run.c.len() == d * d
+                            && (0..d).all(|i| (0..i).all(|k| run.c[i * d + k] == run.c[k * d + i]))
+                            && run.p_sigma.len() == d
+                            && run.p_c.len() == d
+                            && run.open <= self.pending.len() as u64
+                            && run.ys.len() == run.rs.len() * d
+                            && finite(&run.c)
+                            && finite(&run.p_sigma)
+                            && finite(&run.p_c)
+                            && finite(&run.ys)
+                            && finite(&run.rs)
+                            && run.rs.iter().all(|&r| r <= l.reward)
+                            && run.history.len() as u64
+                                <= 2 * run.generation.min(flat_generations(d, run.lambda))
+                            && run.history.len() % 2 == 0
+                            && run.history.iter().all(|r| r.is_finite())
+                            && (run.generation == 0) == (run.last == f64::NEG_INFINITY)
+                            && run.last <= l.reward
+                            && run.stalled <= run.generation
+                    })
             })
             && self.done.len() <= MAX_LIVE
             && self
@@ -461,110 +644,213 @@ impl Lineages {
     }
 }
 
-impl Lineage {
-    /// A = A⁻¹ = I and a zero path, at the first update of the shape.
-    fn ensure_shape(&mut self, d: usize) {
-        if self.a.is_empty() {
-            self.a.resize(d * d, 0.0);
-            self.a_inv.resize(d * d, 0.0);
-            for i in 0..d {
-                self.a[i * d + i] = 1.0;
-                self.a_inv[i * d + i] = 1.0;
+/// The smallest and the largest of `rs`.
+fn range(rs: impl IntoIterator<Item = f64>) -> (f64, f64) {
+    rs.into_iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), r| {
+            (lo.min(r), hi.max(r))
+        })
+}
+
+/// Generations over which a flat range of rewards retires a run: 10 + ⌈30d/λ⌉.
+fn flat_generations(d: usize, lambda: u32) -> u64 {
+    10 + (30 * d as u64).div_ceil(u64::from(lambda))
+}
+
+impl Run {
+    /// The largest standard deviation along an axis, σ·max √C_ii (a
+    /// fraction of the width).
+    fn step(&self) -> f64 {
+        let d = self.mean.len();
+        self.sigma * libm::sqrt((0..d).map(|i| self.c[i * d + i]).fold(0.0, f64::max))
+    }
+
+    /// The update after a generation of λ told children (Hansen 2016, with
+    /// its default constants; positive recombination weights). `tip` is the
+    /// lineage's reward now.
+    fn generation(&mut self, work: &mut Vec<f64>, tip: f64, bounds: &Bounds) {
+        let d = self.mean.len();
+        let lambda = self.rs.len();
+        let df = d as f64;
+        // Ranks, best first; ties by order of telling.
+        let mut order: Vec<usize> = (0..lambda).collect();
+        order.sort_by(|&a, &b| self.rs[b].total_cmp(&self.rs[a]).then(a.cmp(&b)));
+        // Recombination weights (Hansen 2016, eq. 49–53): positive for the
+        // better half, summing to 1; negative for the rest (active CMA),
+        // scaled so that C stays positive definite.
+        let half = libm::log((lambda as f64 + 1.0) / 2.0);
+        let mut w: Vec<f64> = (0..lambda)
+            .map(|i| half - libm::log(i as f64 + 1.0))
+            .collect();
+        let mu = w.iter().filter(|&&v| v > 0.0).count().max(1);
+        let (pos, neg) = w.split_at_mut(mu);
+        let sum = |v: &[f64]| v.iter().sum::<f64>();
+        let squares = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>();
+        let mueff = sum(pos) * sum(pos) / squares(pos);
+        let cs = (mueff + 2.0) / (df + mueff + 5.0);
+        let ds = 1.0 + 2.0 * libm::fmax(0.0, libm::sqrt((mueff - 1.0) / (df + 1.0)) - 1.0) + cs;
+        let cc = (4.0 + mueff / df) / (df + 4.0 + 2.0 * mueff / df);
+        let c1 = 2.0 / ((df + 1.3) * (df + 1.3) + mueff);
+        let cmu = libm::fmin(
+            1.0 - c1,
+            2.0 * (mueff - 2.0 + 1.0 / mueff) / ((df + 2.0) * (df + 2.0) + mueff),
+        );
+        let total = sum(pos);
+        pos.iter_mut().for_each(|v| *v /= total);
+        let lost = -sum(neg);
+        if lost > 0.0 {
+            let mueff_neg = lost * lost / squares(neg);
+            let alpha = libm::fmin(
+                libm::fmin(1.0 + c1 / cmu, 1.0 + 2.0 * mueff_neg / (mueff + 2.0)),
+                (1.0 - c1 - cmu) / (df * cmu),
+            );
+            neg.iter_mut().for_each(|v| *v *= alpha / lost);
+        }
+        let sum_w = sum(&w);
+        let chi = libm::sqrt(df) * (1.0 - 1.0 / (4.0 * df) + 1.0 / (21.0 * df * df));
+        // y_w, the weighted mean step; the mean moves by σ·y_w.
+        work.clear();
+        work.resize(2 * d, 0.0);
+        for (i, &k) in order.iter().take(mu).enumerate() {
+            for j in 0..d {
+                work[j] += w[i] * self.ys[k * d + j];
             }
-            self.path.resize(d, 0.0);
         }
+        let (yw, white) = work.split_at_mut(d);
+        for j in 0..d {
+            white[j] = (0..=j).map(|k| self.a_inv[j * d + k] * yw[k]).sum();
+        }
+        let gs = libm::sqrt(cs * (2.0 - cs) * mueff);
+        for j in 0..d {
+            self.p_sigma[j] = (1.0 - cs) * self.p_sigma[j] + gs * white[j];
+        }
+        let ps: f64 = libm::sqrt(self.p_sigma.iter().map(|v| v * v).sum());
+        let g = self.generation as f64 + 1.0;
+        let hsig =
+            ps / libm::sqrt(1.0 - libm::pow(1.0 - cs, 2.0 * g)) < (1.4 + 2.0 / (df + 1.0)) * chi;
+        let gc = if hsig {
+            libm::sqrt(cc * (2.0 - cc) * mueff)
+        } else {
+            0.0
+        };
+        for j in 0..d {
+            self.p_c[j] = (1.0 - cc) * self.p_c[j] + gc * yw[j];
+        }
+        let keep = 1.0 - c1 - cmu * sum_w + if hsig { 0.0 } else { c1 * cc * (2.0 - cc) };
+        // A negative weight acts on the step's direction only: w·d/‖A⁻¹y‖².
+        for (i, &k) in order.iter().enumerate().skip(mu) {
+            let y = &self.ys[k * d..(k + 1) * d];
+            let n2: f64 = (0..d)
+                .map(|j| {
+                    let v: f64 = (0..=j).map(|m| self.a_inv[j * d + m] * y[m]).sum();
+                    v * v
+                })
+                .sum();
+            w[i] = if n2 > 0.0 { w[i] * df / n2 } else { 0.0 };
+        }
+        // Rank-one and rank-λ; the lower triangle, mirrored.
+        for i in 0..d {
+            for k in 0..=i {
+                let rank_mu: f64 = order
+                    .iter()
+                    .enumerate()
+                    .map(|(m, &s)| w[m] * self.ys[s * d + i] * self.ys[s * d + k])
+                    .sum();
+                let v = keep * self.c[i * d + k] + c1 * self.p_c[i] * self.p_c[k] + cmu * rank_mu;
+                self.c[i * d + k] = v;
+                self.c[k * d + i] = v;
+            }
+        }
+        // m ← m + σ·y_w: a convex combination of children in the box, up to
+        // rounding (and the clip, which only shortens steps).
+        for j in 0..d {
+            let (lo, hi) = (bounds.low()[j], bounds.high()[j]);
+            self.mean[j] = (self.mean[j] + self.sigma * bounds.width(j) * yw[j]).clamp(lo, hi);
+        }
+        self.sigma = libm::fmin(
+            self.sigma * libm::exp(libm::fmin(1.0, cs / ds * (ps / chi - 1.0))),
+            MAX_SIGMA,
+        );
+        // A factor of the new C; if rounding left it without one, the old
+        // shape stays (C is reset to A·Aᵀ).
+        let mut a = alloc::vec![0.0; d * d];
+        let mut a_inv = alloc::vec![0.0; d * d];
+        if cholesky(&self.c, &mut a, &mut a_inv) {
+            self.a = a;
+            self.a_inv = a_inv;
+        } else {
+            for i in 0..d {
+                for k in 0..d {
+                    self.c[i * d + k] = (0..=i.min(k))
+                        .map(|m| self.a[i * d + m] * self.a[k * d + m])
+                        .sum();
+                }
+            }
+        }
+        // The best and the worst reward of the generation: a plateau that
+        // every child shares is flat, one the worst children still leave is not.
+        let (lo, hi) = range(self.rs.iter().copied());
+        if self.history.len() as u64 == 2 * flat_generations(d, self.lambda) {
+            self.history.drain(..2);
+        }
+        self.history.extend([hi, lo]);
+        if self.generation > 0 && tip - self.last > TOL_F * libm::fabs(self.last) {
+            self.stalled = 0;
+        } else if self.generation > 0 {
+            self.stalled += 1;
+        }
+        self.last = tip;
+        self.generation += 1;
+        self.ys.clear();
+        self.rs.clear();
+        self.open = 0;
     }
 
-    /// A success (Igel et al. 2006): the evolution path p ← (1 − c_c)p +
-    /// √(c_c(2 − c_c))·y, then C ← (1 − c⁺)C + c⁺·ppᵀ as a rank-one update
-    /// of A along w = A⁻¹p; while the success rate is above the threshold
-    /// the path only fades.
-    fn learn_success(&mut self, y: &[f64], work: &mut Vec<f64>) {
-        let d = y.len();
-        let cc = 2.0 / (d as f64 + 2.0);
-        if self.p_succ >= P_THRESH {
-            self.path.iter_mut().for_each(|p| *p *= 1.0 - cc);
-            return;
-        }
-        self.ensure_shape(d);
-        let gain = libm::sqrt(cc * (2.0 - cc));
-        for (p, &v) in self.path.iter_mut().zip(y) {
-            *p = (1.0 - cc) * *p + gain * v;
-        }
-        work.clear();
-        work.extend((0..d).map(|i| {
-            (0..d)
-                .map(|k| self.a_inv[i * d + k] * self.path[k])
-                .sum::<f64>()
-        }));
-        let ww: f64 = work.iter().map(|v| v * v).sum();
-        if !(ww > 0.0 && ww.is_finite()) {
-            return;
-        }
-        let c = 2.0 / ((d * d) as f64 + 6.0);
-        let alpha = libm::sqrt(1.0 - c);
-        let beta = alpha / ww * (libm::sqrt(1.0 + c * ww / (1.0 - c)) - 1.0);
-        rank_one(&mut self.a, &mut self.a_inv, work, alpha, beta);
-    }
-
-    /// A failure worse than the fifth ancestor (Arnold & Hansen 2010):
-    /// C ← (1 + c⁻)C − c⁻·(Az)(Az)ᵀ, with z = A⁻¹y and c⁻ clamped so that C
-    /// stays positive definite.
-    fn learn_failure(&mut self, y: &[f64], work: &mut Vec<f64>) {
-        let d = y.len();
-        self.ensure_shape(d);
-        work.clear();
-        work.extend((0..d).map(|i| (0..d).map(|k| self.a_inv[i * d + k] * y[k]).sum::<f64>()));
-        let zz: f64 = work.iter().map(|v| v * v).sum();
-        if !(zz > 0.0 && zz.is_finite()) {
-            return;
-        }
-        let mut c = 0.4 / (libm::pow(d as f64, 1.6) + 1.0);
-        if zz > 1.0 {
-            c = c.min(0.5 / (zz - 1.0));
-        }
-        let alpha = libm::sqrt(1.0 + c);
-        let beta = alpha / zz * (libm::sqrt(1.0 - c * zz / (1.0 + c)) - 1.0);
-        rank_one(&mut self.a, &mut self.a_inv, work, alpha, beta);
-    }
-
-    /// The longest row of A: the largest standard deviation of C along an
-    /// axis, in units of σ.
-    fn longest_axis(&self) -> f64 {
-        let d = self.tip.len();
-        if self.a.is_empty() {
-            return 1.0;
-        }
-        (0..d)
-            .map(|i| libm::sqrt(self.a[i * d..(i + 1) * d].iter().map(|v| v * v).sum()))
-            .fold(0.0, f64::max)
+    /// Whether the run is done: collapsed, flat, ill-conditioned or stalled.
+    fn finished(&self, d: usize, tip: f64) -> bool {
+        let flat = self.history.len() as u64 == 2 * flat_generations(d, self.lambda) && {
+            let (lo, hi) = range(self.history.iter().copied());
+            hi - lo <= TOL_F * libm::fabs(tip)
+        };
+        let diag_max = (0..d).map(|i| self.c[i * d + i]).fold(0.0, f64::max);
+        let pivot_min = (0..d)
+            .map(|i| self.a[i * d + i] * self.a[i * d + i])
+            .fold(f64::INFINITY, f64::min);
+        self.step() < TOL_X
+            || flat
+            || diag_max > MAX_COND * pivot_min
+            || self.stalled >= 120 + (30 * d as u64).div_ceil(u64::from(self.lambda))
     }
 }
 
-/// A ← A(αI + βvvᵀ) = αA + β(Av)vᵀ, and by Sherman–Morrison
-/// A⁻¹ ← (A⁻¹ − γ·v(vᵀA⁻¹))/α with γ = β/(α + β‖v‖²): the O(d²) rank-one
-/// update of a factor of C and of its inverse. `work` holds v on entry; it
-/// is used for Av and vᵀA⁻¹ too.
-fn rank_one(a: &mut [f64], a_inv: &mut [f64], work: &mut Vec<f64>, alpha: f64, beta: f64) {
-    let d = work.len();
-    let vv: f64 = work.iter().map(|x| x * x).sum();
-    let gamma = beta / (alpha + beta * vv);
+/// The lower Cholesky factor A of the symmetric C (C = AAᵀ) and A⁻¹, both
+/// row-major d×d; false if C is not positive definite to rounding.
+fn cholesky(c: &[f64], a: &mut [f64], a_inv: &mut [f64]) -> bool {
+    let d = libm::sqrt(c.len() as f64) as usize;
+    a.iter_mut().for_each(|v| *v = 0.0);
     for i in 0..d {
-        let av: f64 = (0..d).map(|k| a[i * d + k] * work[k]).sum();
-        work.push(av);
-    }
-    for k in 0..d {
-        let va: f64 = (0..d).map(|i| work[i] * a_inv[i * d + k]).sum();
-        work.push(va);
-    }
-    let (v, rest) = work.split_at(d);
-    let (av, va) = rest.split_at(d);
-    for i in 0..d {
-        for k in 0..d {
-            a[i * d + k] = alpha * a[i * d + k] + beta * av[i] * v[k];
-            a_inv[i * d + k] = (a_inv[i * d + k] - gamma * v[i] * va[k]) / alpha;
+        for k in 0..=i {
+            let s: f64 = c[i * d + k] - (0..k).map(|m| a[i * d + m] * a[k * d + m]).sum::<f64>();
+            if i == k {
+                if !(s > 0.0 && s.is_finite()) {
+                    return false;
+                }
+                a[i * d + i] = libm::sqrt(s);
+            } else {
+                a[i * d + k] = s / a[k * d + k];
+            }
         }
     }
+    // A⁻¹, lower triangular, column by column of the identity.
+    a_inv.iter_mut().for_each(|v| *v = 0.0);
+    for col in 0..d {
+        for i in col..d {
+            let s: f64 = (col..i).map(|m| a[i * d + m] * a_inv[m * d + col]).sum();
+            let e = if i == col { 1.0 } else { 0.0 };
+            a_inv[i * d + col] = (e - s) / a[i * d + i];
+        }
+    }
+    a_inv.iter().all(|v| v.is_finite())
 }
 
 #[cfg(test)]
@@ -573,121 +859,191 @@ mod tests {
     use rand::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;
 
-    /// The log-rank weight of rank i (0-based) among `n` ranked tips.
-    fn rank_weight(i: usize, n: usize) -> f64 {
-        libm::log(n as f64 + 0.5) - libm::log(i as f64 + 1.0)
-    }
-
-    #[test]
-    fn the_rank_table_is_the_cma_log_weights() {
-        for n in 1..=MU {
-            let total: f64 = (0..n).map(|i| rank_weight(i, n)).sum();
-            let mut h = 0.0;
-            for i in 0..n {
-                h += rank_weight(i, n) / total;
-                assert!((RANK_CDF[n - 1][i] - h).abs() < 1e-15, "{n} {i}");
-            }
-        }
-    }
-
-    #[test]
-    fn rank_weights_are_the_cma_log_weights() {
-        let w: Vec<f64> = (0..3).map(|i| rank_weight(i, 3)).collect();
-        let s: f64 = w.iter().sum();
-        let p: Vec<f64> = w.iter().map(|x| (x / s * 100.0).round()).collect();
-        assert_eq!(p, [64.0, 28.0, 8.0]);
-    }
-
-    #[test]
-    fn the_updates_keep_a_inverse_the_inverse_of_a() {
-        let d = 3;
-        let mut lin = Lineage {
-            id: 0,
-            tip: alloc::vec![0.0; d],
-            reward: 0.0,
-            sigma: 0.1,
-            p_succ: 0.1,
-            a: Vec::new(),
-            a_inv: Vec::new(),
-            path: Vec::new(),
-            ancestors: Vec::new(),
-            stalled: 0,
-        };
-        let mut work = Vec::new();
-        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
-        for i in 0..300 {
-            let y: Vec<f64> = (0..d)
-                .map(|_| 3.0 * rng.sample::<f64, _>(StandardNormal))
-                .collect();
-            if i % 3 == 0 {
-                lin.learn_failure(&y, &mut work);
-            } else {
-                lin.learn_success(&y, &mut work);
-            }
-        }
-        for i in 0..d {
-            for k in 0..d {
-                let p: f64 = (0..d)
-                    .map(|m| lin.a[i * d + m] * lin.a_inv[m * d + k])
-                    .sum();
-                let want = if i == k { 1.0 } else { 0.0 };
-                assert!((p - want).abs() < 1e-9, "{i} {k}: {p}");
-            }
-        }
-        let det = |a: &[f64]| {
-            a[0] * (a[4] * a[8] - a[5] * a[7]) - a[1] * (a[3] * a[8] - a[5] * a[6])
-                + a[2] * (a[3] * a[7] - a[4] * a[6])
-        };
-        assert!(det(&lin.a).abs() > 1e-12);
-    }
-
-    #[test]
-    fn a_lineage_learns_the_shape_of_an_ellipsoid() {
-        // Maximise −(x² + 1e4·y²) from a corner: A stretches along x, and the
-        // tip reaches the optimum before the lineage retires.
-        let b = Bounds::new(&[(-5.0, 5.0), (-5.0, 5.0)]).unwrap();
-        let f = |t: &[f64]| -(t[0] * t[0] + 1e4 * t[1] * t[1]);
-        for seed in 0..5 {
-            let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-            let mut ls = Lineages::default();
-            ls.told(&[4.0, 4.0], f(&[4.0, 4.0]), &b);
-            let (mut best, mut ratio) = (f64::NEG_INFINITY, 0.0f64);
-            let mut x = [0.0; 2];
-            while ls.can_exploit() {
-                ls.ask(&mut rng, &mut x, &b, Boundary::Reflect);
-                let r = f(&x);
-                best = best.max(r);
-                ls.told(&x, r, &b);
-                if let Some(l) = ls.live.first().filter(|l| !l.a.is_empty()) {
-                    let row = |i: usize| libm::sqrt(l.a[2 * i].powi(2) + l.a[2 * i + 1].powi(2));
-                    ratio = ratio.max(row(0) / row(1));
-                }
-            }
-            assert!(best > -1e-12, "seed {seed}: best {best}");
-            assert!(ratio > 30.0, "seed {seed}: axis ratio {ratio}");
-        }
-    }
-
-    #[test]
-    fn stalled_lineages_retire_and_the_ranking_follows() {
-        let b = Bounds::new(&[(0.0, 1.0)]).unwrap();
-        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
-        let mut ls = Lineages::default();
-        for (t, r) in [(0.1, 1.0), (0.5, 3.0), (0.9, 2.0), (0.3, 0.5)] {
-            ls.told(&[t], r, &b);
-        }
-        let ids: Vec<u64> = ls.top.iter().map(|&i| ls.live[i].id).collect();
-        assert_eq!(ids, [1, 2, 0]);
-        // A flat reward: no child improves, every lineage retires in the end.
-        let mut x = [0.0];
-        for _ in 0..10_000 {
+    fn run(
+        ls: &mut Lineages,
+        rng: &mut Xoshiro256PlusPlus,
+        b: &Bounds,
+        f: impl Fn(&[f64]) -> f64,
+        batch: usize,
+        trials: usize,
+    ) -> f64 {
+        let d = b.dim();
+        let mut best = f64::NEG_INFINITY;
+        let mut xs = alloc::vec![0.0; batch * d];
+        for _ in 0..trials / batch {
             if !ls.can_exploit() {
                 break;
             }
-            ls.ask(&mut rng, &mut x, &b, Boundary::Reflect);
-            ls.told(&x, 0.0, &b);
+            for x in xs.chunks_exact_mut(d) {
+                ls.ask(rng, x, b, Boundary::Reflect);
+            }
+            for x in xs.chunks_exact(d) {
+                let r = f(x);
+                best = best.max(r);
+                ls.told(x, r, b);
+            }
         }
-        assert!(!ls.can_exploit());
-        assert_eq!(ls.counts(), (4, 4));
+        best
+    }
+
+    #[test]
+    fn the_default_population_is_hansens() {
+        let want = [
+            (1, 4),
+            (2, 6),
+            (3, 7),
+            (5, 8),
+            (10, 10),
+            (20, 12),
+            (100, 17),
+        ];
+        for (d, l) in want {
+            assert_eq!(default_population(d), l, "d = {d}");
+        }
+    }
+
+    #[test]
+    fn cholesky_factors_and_inverts() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+        let d = 6;
+        // C = MMᵀ + I for a random M: symmetric positive definite.
+        let m: Vec<f64> = (0..d * d).map(|_| rng.sample(StandardNormal)).collect();
+        let c: Vec<f64> = (0..d * d)
+            .map(|ik| {
+                let (i, k) = (ik / d, ik % d);
+                (0..d).map(|j| m[i * d + j] * m[k * d + j]).sum::<f64>() + f64::from(i == k)
+            })
+            .collect();
+        let (mut a, mut a_inv) = (alloc::vec![0.0; d * d], alloc::vec![0.0; d * d]);
+        assert!(cholesky(&c, &mut a, &mut a_inv));
+        for i in 0..d {
+            for k in 0..d {
+                let aat: f64 = (0..d).map(|j| a[i * d + j] * a[k * d + j]).sum();
+                let inv: f64 = (0..d).map(|j| a[i * d + j] * a_inv[j * d + k]).sum();
+                assert!((aat - c[i * d + k]).abs() < 1e-12, "{i} {k}");
+                assert!((inv - f64::from(i == k)).abs() < 1e-12, "{i} {k}");
+                if k > i {
+                    assert_eq!((a[i * d + k], a_inv[i * d + k]), (0.0, 0.0));
+                }
+            }
+        }
+        // Not positive definite: refused.
+        let mut bad = c.clone();
+        bad[0] = -1.0;
+        assert!(!cholesky(&bad, &mut a, &mut a_inv));
+    }
+
+    #[test]
+    fn a_lineage_reaches_the_optimum_of_an_ill_conditioned_ellipsoid() {
+        // Maximise −Σ 10^(6i/(d−1)) x_i², rotated by mixing the coordinates,
+        // from one corner: C learns the shape (σ·√C_ii spans ~10³ between
+        // the axes) and the tip reaches 1e-10 within 10⁴ trials, for one
+        // trial per ask and for batches of 7 (a generation of 7 or more).
+        let d = 4;
+        let b = Bounds::new(&[(-5.0, 5.0); 4]).unwrap();
+        let f = |t: &[f64]| {
+            let u = [t[0] + t[1], t[0] - t[1], t[2] + t[3], t[2] - t[3]];
+            -(0..d)
+                .map(|i| libm::pow(10.0, 6.0 * i as f64 / 3.0) * u[i] * u[i])
+                .sum::<f64>()
+        };
+        for batch in [1, 7] {
+            for seed in 0..5 {
+                let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+                let mut ls = Lineages::default();
+                let start = [4.0, -3.0, 2.0, 4.5];
+                ls.told(&start, f(&start), &b);
+                let best = run(&mut ls, &mut rng, &b, f, batch, 10_000);
+                assert!(best > -1e-10, "batch {batch}, seed {seed}: best {best}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_batch_larger_than_lambda_is_one_generation() {
+        let b = Bounds::new(&[(-1.0, 1.0); 2]).unwrap();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+        let mut ls = Lineages::default();
+        ls.told(&[0.5, 0.5], -0.5, &b);
+        let mut xs = [0.0; 2 * 15];
+        for x in xs.chunks_exact_mut(2) {
+            ls.ask(&mut rng, x, &b, Boundary::Reflect);
+        }
+        let run = ls.live[0].run.as_ref().unwrap();
+        assert_eq!((run.lambda, run.open, run.generation), (6, 15, 0));
+        for x in xs.chunks_exact(2) {
+            ls.told(x, -(x[0] * x[0] + x[1] * x[1]), &b);
+        }
+        let run = ls.live[0].run.as_ref().unwrap();
+        assert_eq!((run.open, run.generation, run.rs.len()), (0, 1, 0));
+    }
+
+    #[test]
+    fn restarts_alternate_the_regimes_and_double_the_large_population() {
+        // A flat reward: every run stalls and retires; new lineages come from
+        // θ told on their own, as exploration founds them.
+        let b = Bounds::new(&[(0.0, 1.0); 3]).unwrap();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
+        let mut ls = Lineages::default();
+        let mut starts = Vec::new();
+        let mut x = [0.0; 3];
+        for i in 0..8 {
+            ls.told(&[0.1 * f64::from(i), 0.5, 0.5], 0.0, &b);
+            while ls.can_exploit() {
+                ls.ask(&mut rng, &mut x, &b, Boundary::Reflect);
+                let fresh = |r: &Run| r.generation == 0 && r.open == 1 && r.rs.is_empty();
+                if ls.live.len() == 1 && ls.live[0].run.as_ref().is_some_and(fresh) {
+                    let r = ls.live[0].run.as_ref().unwrap();
+                    starts.push((r.large, r.lambda, r.sigma));
+                }
+                ls.told(&x, 0.0, &b);
+            }
+        }
+        assert_eq!(starts.len(), 8);
+        assert_eq!(ls.counts(), (8, 8));
+        let base = default_population(3);
+        let large: Vec<u32> = starts.iter().filter(|s| s.0).map(|s| s.1).collect();
+        assert_eq!(large[..3], [base, 2 * base, 4 * base]);
+        for &(is_large, lambda, sigma) in &starts {
+            if is_large {
+                assert_eq!(sigma, SIGMA0);
+            } else {
+                assert!(lambda <= base * 2 && sigma <= SIGMA0 && sigma >= SIGMA0 / 100.0);
+            }
+        }
+        // The regime that has spent less goes next: both ran.
+        assert!(starts.iter().any(|s| !s.0));
+    }
+
+    #[test]
+    fn one_run_at_a_time_from_a_founder_drawn_by_rank() {
+        let b = Bounds::new(&[(0.0, 1.0)]).unwrap();
+        let mut ls = Lineages::default();
+        for (t, r) in [(0.1, 1.0), (0.5, 3.0), (0.9, 2.0)] {
+            ls.told(&[t], r, &b);
+        }
+        // None runs yet; the summary shows the best founder as it would start.
+        assert_eq!(ls.best, None);
+        assert_eq!(ls.summary(), Some((SIGMA0, default_population(1), 3.0)));
+        // Over many first asks, each founder starts in proportion to the
+        // log-rank weight of its tip: ln 3.5 − ln i for ranks i = 1, 2, 3.
+        let mut counts = [0u32; 3];
+        for seed in 0..3000 {
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+            let mut copy = ls.clone();
+            let mut x = [0.0];
+            copy.ask(&mut rng, &mut x, &b, Boundary::Reflect);
+            let started: Vec<usize> = (0..3).filter(|&i| copy.live[i].run.is_some()).collect();
+            assert_eq!(started.len(), 1);
+            assert_eq!(copy.best, Some(started[0]));
+            counts[started[0]] += 1;
+        }
+        let w = |i: f64| libm::log(3.5) - libm::log(i);
+        let total = w(1.0) + w(2.0) + w(3.0);
+        // Founder 1 has the best tip, founder 2 the second, founder 0 the third.
+        for (k, rank) in [(1, 1.0), (2, 2.0), (0, 3.0)] {
+            let share = f64::from(counts[k]) / 3000.0;
+            assert!((share - w(rank) / total).abs() < 0.03, "{k}: {share}");
+        }
     }
 }

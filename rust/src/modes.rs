@@ -875,9 +875,12 @@ mod tests {
                 })
                 .fold(f64::NEG_INFINITY, f64::max)
         };
+        // The particle search: its cloud around every peak is the harder
+        // case for the approximation (the lineages' is a few tight clusters).
         let cfg = Config::new(&vec![(-1.0, 1.0); d])
             .unwrap()
             .seed(seed)
+            .search(crate::Search::Particles)
             .n_explore(n as u64 / 4);
         let mut opt = Rlpf::new(cfg).unwrap();
         let mut t = vec![0.0; d];

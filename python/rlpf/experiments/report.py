@@ -237,7 +237,11 @@ def open_choices(config: dict[str, Any]) -> list[str]:
         "averaged over them (the band of Figure 2).",
         "**Alternatives above threshold.** A tile counts when at least one of its particles "
         "reaches 950 (95% of the maximum 1000).",
-        "**ε0, λ, g and P_explore after the initial phase** are the library's defaults: the "
+        "**The search, ε0, λ, g and P_explore after the initial phase.** RLPF runs the "
+        "paper's particle search (`search=\"particles\"`: a parent drawn in proportion to "
+        "g(R), perturbed by noise), with the library's defaults for the rest; the library's "
+        "default search, the lineages (a CMA-ES per lineage), converges on a point of each "
+        "optimal line and so covers fewer tiles: it is a row of the sweep below. The "
         "experiments set only the bounds, the seed and n_explore "
         f"({config['n_explore_1d']} on 1-D, {config['n_explore_2d']} on 2-D). As the "
         "installed rlpf documents them:" + quoted + "\n\n  The sensitivity sweep below "
@@ -293,7 +297,7 @@ def to_markdown(
         "",
         "## Sensitivity to ε0, λ, g and P_explore",
         "",
-        "One option changed at a time from the library's defaults. 1-D: RLPF's late-trial "
+        "One option changed at a time from the particle search with the library's defaults. 1-D: RLPF's late-trial "
         f"reward, mean ± std across {sweep.runs_1d} runs, and its late-trial spread (std "
         f"across runs per trial, averaged); 2-D: alternatives after 2000 trials, mean ± std "
         f"over {sweep.seeds_2d} seeds. GRS on the same seeds is the first row.",

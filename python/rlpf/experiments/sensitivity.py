@@ -85,6 +85,7 @@ RLPF_VARIANTS: tuple[Variant, ...] = (
     Variant("g = exp, relative β = 30", {"transform": "exp", "beta": 30.0, "relative_beta": True}),
     Variant("P_explore after L = 0", {"p_explore": 0.0}),
     Variant("P_explore after L = 0.1", {"p_explore": 0.1}),
+    Variant("search = lineages (the library's default search)", {"search": "lineages"}),
 )
 
 #: PoWER's σ0 as shares of the width (0.1 is :class:`rlpf.baselines.PoWER`'s default).

@@ -47,13 +47,16 @@ class Method(Protocol):
 def make_method(name: str, bounds: ArrayLike, seed: int, **options: Any) -> Method:
     """An optimiser by name: ``"rlpf"`` (:class:`rlpf.RLPF`), ``"grs"`` or ``"power"``.
 
-    ``options`` go to the constructor; the paper-task experiments pass only
-    ``n_explore`` to RLPF, so they run the library's defaults.
+    ``options`` go to the constructor. RLPF runs the particle search
+    (``search="particles"``, the paper's Algorithm 1) unless ``options`` say
+    otherwise; the paper-task experiments pass only ``n_explore``, so they run
+    it with the library's noise, sharing and transform defaults. The library's
+    default search, the lineages, is one row of the sensitivity sweep.
     """
     if name == "rlpf":
         import rlpf
 
-        return rlpf.RLPF(bounds, seed=seed, **options)
+        return rlpf.RLPF(bounds, seed=seed, **{"search": "particles", **options})
     from rlpf.baselines import GRS, PoWER
 
     if name == "grs":

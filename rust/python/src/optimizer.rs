@@ -22,7 +22,9 @@ use crate::options::{Options, ScheduleArg, TransformArg, Wrap};
 ///
 /// - seed=None: int in [0, 2**64); None draws one from the OS (read it back
 ///   as opt.seed).
-/// - n_explore=None: L, the initial phase of pure exploration; None is 10·d.
+/// - n_explore=None: L, the initial phase of pure exploration; None is
+///   4 + ⌊3 ln d⌋ (one CMA-ES generation) with the lineages, 10·d with the
+///   particle search.
 /// - p_explore=0.02: P_explore after the initial phase; or a callable
 ///   n -> probability (one Python call per ask); or a tuple ("constant", p),
 ///   ("initial", floor), ("linear", floor, over), ("exponential", floor, rate).
@@ -49,11 +51,13 @@ use crate::options::{Options, ScheduleArg, TransformArg, Wrap};
 /// - ess_threshold=0.5: SIR only; resample when ESS < ess_threshold·n.
 /// - boundary="reflect": "clip", "reflect" or "resample" for noisy θ outside Θ.
 /// - noise="gaussian": or "uniform".
-/// - search="particles": exploitation draws a particle in proportion to g(R)
-///   (the paper's); or "lineages": a lineage by the rank of its tip, each
-///   lineage a (1+1)-CMA-ES that adapts its own step size and shape and
-///   retires when it has converged (eps0, decay, noise and noise_scale then
-///   do nothing).
+/// - search="lineages": exploitation samples the lineage of the best tip,
+///   each lineage a CMA-ES that adapts its own step size and shape, retired
+///   when it has converged and restarted BIPOP-style from the best point
+///   exploration found; or "particles": a particle drawn in proportion to
+///   g(R) (the paper's). eps0, decay, noise and noise_scale belong to the
+///   particle search: given without search, they choose "particles"; with
+///   search="lineages" they are refused.
 /// - maximize=True: False minimises costs; rewards and best are then costs.
 ///
 /// An option that does nothing with the others (beta without "exp", power
@@ -154,7 +158,7 @@ impl PyRlpf {
         sharing=None, maximize=None
     ))]
     #[pyo3(
-        text_signature = "(bounds, *, seed=None, n_explore=None, p_explore=0.02, eps0=None, decay=None, transform='exp', beta=20.0, relative_beta=True, power=2.0, variant='sis', resampling='systematic', capacity=None, ess_threshold=0.5, boundary='reflect', noise='gaussian', noise_scale='local', search='particles', sharing=True, maximize=True)"
+        text_signature = "(bounds, *, seed=None, n_explore=None, p_explore=0.02, eps0=None, decay=None, transform='exp', beta=20.0, relative_beta=True, power=2.0, variant='sis', resampling='systematic', capacity=None, ess_threshold=0.5, boundary='reflect', noise='gaussian', noise_scale='local', search='lineages', sharing=True, maximize=True)"
     )]
     #[allow(clippy::too_many_arguments)]
     fn new<'py>(
@@ -237,8 +241,9 @@ impl PyRlpf {
     }
 
     /// With search="lineages": a dict of the lineages founded and retired so
-    /// far, and the step size σ (a fraction of each width) and tip reward of
-    /// the best live ones, best first; None with search="particles".
+    /// far, and the step size σ (a fraction of each width), population λ and
+    /// tip reward of the best live one, the one exploitation samples (None
+    /// while there is none); None with search="particles".
     #[getter]
     fn lineages<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, pyo3::types::PyDict>>> {
         let Some(((founded, retired), live)) = self.lock().lineages() else {
@@ -247,8 +252,9 @@ impl PyRlpf {
         let out = pyo3::types::PyDict::new(py);
         out.set_item("founded", founded)?;
         out.set_item("retired", retired)?;
-        out.set_item("sigma", live.iter().map(|l| l.0).collect::<Vec<_>>())?;
-        out.set_item("reward", live.iter().map(|l| l.1).collect::<Vec<_>>())?;
+        out.set_item("sigma", live.map(|l| l.0))?;
+        out.set_item("population", live.map(|l| l.1))?;
+        out.set_item("reward", live.map(|l| l.2))?;
         Ok(Some(out))
     }
 

@@ -277,22 +277,26 @@ impl Options<'_> {
             Config::new(&pairs)
         }
         .map_err(py_err)?;
-        if let Some(Wrap(s)) = self.search {
-            cfg = cfg.search(s);
+        // The noise options belong to the particle search: given without a
+        // search, they choose it; given with search='lineages', where each
+        // lineage adapts its own step size and shape, they would do nothing.
+        let noise = [
+            ("eps0", self.eps0.is_some()),
+            ("decay", self.decay.is_some()),
+            ("noise", self.noise.is_some()),
+            ("noise_scale", self.noise_scale.is_some()),
+        ]
+        .into_iter()
+        .find_map(|(name, given)| given.then_some(name));
+        match (self.search, noise) {
+            (Some(Wrap(s)), _) => cfg = cfg.search(s),
+            (None, Some(_)) => cfg = cfg.search(Search::Particles),
+            (None, None) => {}
         }
-        if cfg.search_kind() == Search::Lineages {
-            // Each lineage adapts its own step: the noise options do nothing.
-            let given = [
-                ("eps0", self.eps0.is_some()),
-                ("decay", self.decay.is_some()),
-                ("noise", self.noise.is_some()),
-                ("noise_scale", self.noise_scale.is_some()),
-            ];
-            if let Some((name, _)) = given.iter().find(|(_, g)| *g) {
-                return Err(value_error(format!(
-                    "{name} does nothing with search 'lineages', where each lineage adapts its own step size and shape: pass search='particles'"
-                )));
-            }
+        if let (Search::Lineages, Some(name)) = (cfg.search_kind(), noise) {
+            return Err(value_error(format!(
+                "{name} does nothing with search 'lineages', where each lineage adapts its own step size and shape: pass search='particles', or leave search out"
+            )));
         }
         let d = cfg.bounds().dim();
         cfg = cfg.seed(match &self.seed {

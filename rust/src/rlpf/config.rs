@@ -120,8 +120,8 @@ impl Config {
         self
     }
 
-    /// L, the length of the initial exploration phase (default
-    /// [`DEFAULT_EXPLORE_PER_DIM`]·d).
+    /// L, the length of the initial exploration phase (default: see
+    /// [`Config::initial_length`]).
     pub fn n_explore(mut self, l: u64) -> Self {
         self.n_explore = Some(l);
         self
@@ -169,8 +169,8 @@ impl Config {
     }
 
     /// How exploitation picks and perturbs a parent: a particle through the
-    /// CDF of g(R) (the paper's), or a lineage by rank with its own
-    /// (1+1)-CMA-ES step ([`crate::lineage`]; default [`Search::default`]).
+    /// CDF of g(R) (the paper's), or the best lineage with its own CMA-ES
+    /// ([`crate::lineage`]; default [`Search::default`], the lineages).
     pub fn search(mut self, s: Search) -> Self {
         self.search = s;
         self
@@ -248,10 +248,16 @@ impl Config {
         self.boundary
     }
 
-    /// L in use.
+    /// L in use: as given, or [`DEFAULT_EXPLORE_PER_DIM`]·d with the
+    /// particle search, and λ0 = 4 + ⌊3 ln d⌋ with the lineages, one
+    /// generation's worth of uniform draws, the best of which the first run
+    /// starts from (10·d cost CartPole-v1 a quarter of its budget).
     pub fn initial_length(&self) -> u64 {
-        self.n_explore
-            .unwrap_or(DEFAULT_EXPLORE_PER_DIM * self.bounds.dim() as u64)
+        let d = self.bounds.dim();
+        self.n_explore.unwrap_or(match self.search {
+            Search::Particles => DEFAULT_EXPLORE_PER_DIM * d as u64,
+            Search::Lineages => u64::from(crate::lineage::default_population(d)),
+        })
     }
 
     /// Whether rewards are maximised.
@@ -395,7 +401,7 @@ mod tests {
         assert_eq!(eps0, None);
         assert_eq!(decay, None);
         assert_eq!(noise_scale, NoiseScale::Local);
-        assert_eq!(search, Search::Particles);
+        assert_eq!(search, Search::Lineages);
         assert_eq!(sharing, DEFAULT_SHARING);
         assert!(DEFAULT_SHARING);
         assert_eq!(
@@ -427,7 +433,11 @@ mod tests {
     #[test]
     fn resolved_defaults() {
         let cfg = Config::new(&[(0.0, 2.0), (-1.0, 1.0), (0.0, 10.0)]).unwrap();
-        assert_eq!(cfg.initial_length(), 3 * DEFAULT_EXPLORE_PER_DIM);
+        assert_eq!(
+            cfg.clone().search(Search::Particles).initial_length(),
+            3 * DEFAULT_EXPLORE_PER_DIM
+        );
+        assert_eq!(cfg.initial_length(), 7);
         assert_eq!(DEFAULT_EXPLORE_PER_DIM, 10);
         let noise = cfg.build_noise().unwrap();
         assert_eq!(noise.eps0(), &[0.1, 0.1, 0.5]);

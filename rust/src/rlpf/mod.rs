@@ -188,11 +188,12 @@ impl Rlpf {
     }
 
     /// With [`Search::Lineages`]: lineages founded and retired so far, and
-    /// the step size σ (a fraction of the width) and tip reward (in the
-    /// caller's sense) of the best live ones, best first.
-    pub fn lineages(&self) -> Option<((u64, u64), Vec<(f64, f64)>)> {
+    /// the step size σ (a fraction of the width), population λ and tip
+    /// reward (in the caller's sense) of the best live one, the one that
+    /// exploitation samples.
+    pub fn lineages(&self) -> Option<((u64, u64), Option<(f64, u32, f64)>)> {
         self.lineages.as_ref().map(|l| {
-            let live = l.summary().map(|(s, r)| (s, self.user(r))).collect();
+            let live = l.summary().map(|(s, n, r)| (s, n, self.user(r)));
             (l.counts(), live)
         })
     }

@@ -29,6 +29,12 @@ impl Rlpf {
         self.check_reachable()?;
         self.rederive();
         self.check_rederived()?;
+        // Each lineage's factor of C, recomputed as every update made it.
+        if self.lineages.as_mut().is_some_and(|l| !l.rederive()) {
+            return Err(Error::Decode {
+                reason: "a lineage's covariance is not positive definite",
+            });
+        }
         Ok(self)
     }
 
@@ -336,8 +342,13 @@ mod tests {
         opt
     }
 
+    // The particle search: its CDF, transform and niche state are what
+    // most of these forgeries edit.
     fn cfg() -> Config {
-        Config::new(&[(-1.0, 1.0), (-1.0, 1.0)]).unwrap().seed(11)
+        Config::new(&[(-1.0, 1.0), (-1.0, 1.0)])
+            .unwrap()
+            .seed(11)
+            .search(Search::Particles)
     }
 
     fn sir(cfg: Config) -> Config {
