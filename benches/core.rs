@@ -5,8 +5,10 @@
 //! - `cdf_invert`: one inversion of a uniform z, `binary` (`Cdf::invert`) beside
 //!   the naive `linear_scan` over the prefix sums (the baseline);
 //! - `ask_tell`: one `ask_into` + `tell` on an optimiser holding n particles,
-//!   d = 2 and d = 10, with the defaults (IDs `d2/n`, `d10/n`) and with the
-//!   paper's global noise schedule and no sharing (`d2-paper/n`, `d10-paper/n`);
+//!   d = 2 and d = 10, with the defaults, the lineage search (IDs `d2/n`,
+//!   `d10/n`), with the particle search (`d2-particles/n`, `d10-particles/n`)
+//!   and with the paper's configuration, the particle search with the global
+//!   noise schedule and no sharing (`d2-paper/n`, `d10-paper/n`);
 //! - `modes/d50`: `modes()` at d = 50 over 2·10^3, 2·10^4 and 2·10^5
 //!   particles of a run on the sphere (the approximate search of high
 //!   dimensions beyond 4096 particles).
@@ -117,15 +119,15 @@ fn sphere(theta: &[f64]) -> f64 {
 }
 
 /// An optimiser on [-5, 5]^d holding exactly n particles: n − 64 uniform
-/// random θ told in one batch, then 64 ordinary ask/tell trials so that the
-/// initial exploration phase (L = 10·d asks) is over. `kind`: the defaults,
-/// the paper's configuration (`Config::paper`), or the lineage search.
+/// random θ told in one batch, then 64 ordinary ask/tell trials. `kind`: the
+/// defaults (the lineage search), the particle search, or the paper's
+/// configuration (`Config::paper`).
 fn prepared(d: usize, n: usize, kind: &str) -> Rlpf {
     const WARM: usize = 64;
     let bounds = vec![(-5.0, 5.0); d];
     let cfg = match kind {
         "paper" => Config::paper(&bounds).unwrap(),
-        "lineages" => Config::new(&bounds).unwrap().search(Search::Lineages),
+        "particles" => Config::new(&bounds).unwrap().search(Search::Particles),
         _ => Config::new(&bounds).unwrap(),
     }
     .seed(4);
@@ -151,11 +153,11 @@ fn ask_tell(c: &mut Criterion) {
     group.throughput(Throughput::Elements(1));
     for (d, kind) in [
         (2, "defaults"),
+        (2, "particles"),
         (2, "paper"),
-        (2, "lineages"),
         (10, "defaults"),
+        (10, "particles"),
         (10, "paper"),
-        (10, "lineages"),
     ] {
         for n in SIZES {
             // Built on first use, so a filtered run prepares only what it measures.

@@ -57,7 +57,7 @@ import rlpf.rl
 
 HELD_OUT_SEED = 1_000_000
 HELD_OUT_EPISODES = 10
-METHODS = ("rlpf", "rlpf-paper", "cmaes", "random")
+METHODS = ("rlpf", "rlpf-particles", "rlpf-paper", "cmaes", "random")
 
 
 @dataclass(frozen=True)
@@ -72,12 +72,15 @@ class EnvConfig:
     rlpf_options: dict[str, Any] = field(default_factory=dict)
 
 
-# "rlpf" runs the library's defaults; "rlpf-paper" the paper's algorithm: the
-# global noise schedule ε_n = ε0·λ^(n−L−1) (ε0 = 5% of the width, λ = 0.999)
-# and no sharing. Pendulum-v1 needs a swing-up, which no linear policy does:
-# an MLP with 8 tanh units, and a short initial phase (L = 50, not 10·d).
+# "rlpf" runs the library's defaults (the lineage search); "rlpf-particles" the
+# particle search with its defaults (the library's defaults before the lineages);
+# "rlpf-paper" the paper's algorithm: the global noise schedule
+# ε_n = ε0·λ^(n−L−1) (ε0 = 5% of the width, λ = 0.999) and no sharing.
+# Pendulum-v1 needs a swing-up, which no linear policy does: an MLP with 8
+# tanh units, and an initial phase of L = 50 for every rlpf method.
 DEFAULTS: dict[str, Any] = {}
 PAPER = {"noise_scale": "global", "sharing": False}
+SEARCH = {"rlpf": {}, "rlpf-particles": {"search": "particles"}, "rlpf-paper": PAPER}
 ENVS: dict[str, EnvConfig] = {
     c.env: c
     for c in [
@@ -118,8 +121,8 @@ def run_one(config: EnvConfig, method: str, seed: int) -> dict[str, Any]:
         if r > best:
             best, best_theta = r, theta.copy()
 
-    if method in ("rlpf", "rlpf-paper"):
-        options = {**config.rlpf_options, **(PAPER if method == "rlpf-paper" else {})}
+    if method in SEARCH:
+        options = {**config.rlpf_options, **SEARCH[method]}
         opt = rlpf.RLPF(bounds, seed=seed, **options)
         for _ in range(n_trials):
             t = time.perf_counter()
@@ -306,7 +309,16 @@ def main(argv: list[str] | None = None) -> int:
             EnvConfig(**{**asdict(c), "budget": max(c.repeats * 10, c.budget // 10)})
             for c in configs
         ]
-    jobs = [(c, m, s) for c in configs for m in args.methods.split(",") for s in range(seeds)]
+    methods = args.methods.split(",")
+    jobs = [(c, m, s) for c in configs for m in methods for s in range(seeds)]
+    # The other methods' runs of an earlier full run are kept (same configs and
+    # seeds: the same numbers), so one method can be rerun alone.
+    kept: list[dict[str, Any]] = []
+    if not args.quick and os.path.exists(args.json):
+        with open(args.json) as f:
+            earlier = json.load(f)["runs"]
+        envs = {c.env for c in configs}
+        kept = [r for r in earlier if r["method"] not in methods and r["env"] in envs]
     # the slowest first, so the pool does not end on one long run
     jobs.sort(key=lambda j: -j[0].budget)
     t0 = time.perf_counter()
@@ -322,7 +334,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"{r['wall_s']:.1f}s",
                 file=sys.stderr,
             )
-    summary = summarise(rows)
+    summary = summarise(kept + rows)
     table = markdown(summary)
     print(table)
     meta = {
@@ -336,7 +348,7 @@ def main(argv: list[str] | None = None) -> int:
         "configs": [asdict(c) for c in configs],
     }
     with open(args.json, "w") as f:
-        json.dump({"meta": meta, "summary": summary, "runs": rows}, f, indent=1)
+        json.dump({"meta": meta, "summary": summary, "runs": kept + rows}, f, indent=1)
     with open(args.markdown, "w") as f:
         f.write(table + "\n")
     print(f"{meta['wall_s']:.0f} s; wrote {args.json} and {args.markdown}", file=sys.stderr)

@@ -24,7 +24,7 @@ Methods, each over the same budget and seeds, every evaluated point counted:
 - CMA-ES with restarts and increasing population (IPOP; Auger & Hansen 2005),
   pycma's ``cma.fmin2(..., restarts=9, incpopsize=2)``.
 
-Run:  python benches/multimodal.py [--seeds 20] [--quick] [--json out.json]
+Run:  python benches/multimodal.py [--seeds 20] [--jobs 2] [--quick] [--json out.json]
 """
 
 from __future__ import annotations
@@ -32,9 +32,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -110,9 +112,25 @@ def modified_rastrigin(x: np.ndarray) -> np.ndarray:
 
 # The CEC 2013 functions with their official budgets (MaxFEs) and niche radii.
 PROBLEMS = [
-    Problem("Five-uneven-peak trap 1D (F1)", five_uneven_peak_trap, [(0.0, 30.0)], 200.0, 2, 0.01, 50_000),
+    Problem(
+        "Five-uneven-peak trap 1D (F1)",
+        five_uneven_peak_trap,
+        [(0.0, 30.0)],
+        200.0,
+        2,
+        0.01,
+        50_000,
+    ),
     Problem("Equal Maxima 1D (F2)", equal_maxima, [(0.0, 1.0)], 1.0, 5, 0.01, 50_000),
-    Problem("Uneven decreasing maxima 1D (F3)", uneven_decreasing_maxima, [(0.0, 1.0)], 1.0, 1, 0.01, 50_000),
+    Problem(
+        "Uneven decreasing maxima 1D (F3)",
+        uneven_decreasing_maxima,
+        [(0.0, 1.0)],
+        1.0,
+        1,
+        0.01,
+        50_000,
+    ),
     Problem("Himmelblau 2D (F4)", himmelblau, [(-6.0, 6.0)] * 2, 200.0, 4, 0.01, 50_000),
     Problem(
         "Six-hump camel 2D (F5)",
@@ -125,7 +143,9 @@ PROBLEMS = [
     ),
     Problem("Shubert 2D (F6)", shubert, [(-10.0, 10.0)] * 2, 186.7309088310239, 18, 0.5, 200_000),
     Problem("Vincent 2D (F7)", vincent, [(0.25, 10.0)] * 2, 1.0, 36, 0.2, 200_000),
-    Problem("Modified Rastrigin 2D (F10)", modified_rastrigin, [(0.0, 1.0)] * 2, -2.0, 12, 0.01, 200_000),
+    Problem(
+        "Modified Rastrigin 2D (F10)", modified_rastrigin, [(0.0, 1.0)] * 2, -2.0, 12, 0.01, 200_000
+    ),
     Problem("Equal Maxima 3D, [0, 0.4]³", equal_maxima, [(0.0, 0.4)] * 3, 1.0, 8, 0.01, 30_000),
 ]
 
@@ -196,11 +216,46 @@ def run_ipop(p: Problem, seed: int) -> tuple[np.ndarray, np.ndarray]:
     return np.array(seen_t), np.array(seen_v)
 
 
+VARIANTS = {
+    "RLPF, search='particles'": {"search": "particles"},
+    "RLPF, paper schedule": {"noise_scale": "global", "sharing": False},
+}
+
+
+def one_seed(p: Problem, s: int) -> tuple[dict[str, list[float]], dict[str, float]]:
+    """Every method on problem ``p`` with seed ``s``: peak ratios per accuracy, and seconds."""
+    runs: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    spent: dict[str, float] = {}
+    start = time.perf_counter()
+    t, v, opt = run_rlpf(p, s)
+    spent["RLPF"] = time.perf_counter() - start
+    start = time.perf_counter()
+    modes = opt.modes()
+    runs["RLPF modes()"] = (np.array([m.theta for m in modes]), np.array([m.reward for m in modes]))
+    spent["RLPF modes()"] = time.perf_counter() - start
+    runs["RLPF"] = (t, v)
+    for name, options in VARIANTS.items():
+        start = time.perf_counter()
+        tv, vv, _ = run_rlpf(p, s, **options)
+        spent[name] = time.perf_counter() - start
+        runs[name] = (tv, vv)
+    for name, run in (("GRS", run_grs), ("CMA-ES IPOP", run_ipop)):
+        start = time.perf_counter()
+        runs[name] = run(p, s)
+        spent[name] = time.perf_counter() - start
+    found = {
+        m: [optima_found(tt, vv, p, eps) / p.n_optima for eps in ACCURACIES]
+        for m, (tt, vv) in runs.items()
+    }
+    return found, spent
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--quick", action="store_true", help="3 seeds, a tenth of each budget")
     parser.add_argument("--json", help="write the results here")
+    parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1))
     args = parser.parse_args(argv)
     seeds = 3 if args.quick else args.seeds
     problems = PROBLEMS
@@ -209,39 +264,16 @@ def main(argv: list[str] | None = None) -> int:
             Problem(p.name, p.f, p.bounds, p.optimum, p.n_optima, p.radius, p.budget // 10)
             for p in PROBLEMS
         ]
-    variants = {
-        "RLPF, search='particles'": {"search": "particles"},
-        "RLPF, paper schedule": {"noise_scale": "global", "sharing": False},
-    }
-    methods = ["RLPF", "RLPF modes()", *variants, "GRS", "CMA-ES IPOP"]
+    methods = ["RLPF", "RLPF modes()", *VARIANTS, "GRS", "CMA-ES IPOP"]
     results: dict[str, dict[str, list[float]]] = {}
     for p in problems:
         ratios = {m: np.zeros((seeds, len(ACCURACIES))) for m in methods}
         seconds = dict.fromkeys(methods, 0.0)
-        for s in range(seeds):
-            start = time.perf_counter()
-            t, v, opt = run_rlpf(p, s)
-            seconds["RLPF"] += time.perf_counter() - start
-            start = time.perf_counter()
-            modes = opt.modes()
-            mt = np.array([m.theta for m in modes])
-            mv = np.array([m.reward for m in modes])
-            seconds["RLPF modes()"] += time.perf_counter() - start
-            runs = {"RLPF": (t, v), "RLPF modes()": (mt, mv)}
-            for name, options in variants.items():
-                start = time.perf_counter()
-                tv, vv, _ = run_rlpf(p, s, **options)
-                seconds[name] += time.perf_counter() - start
-                runs[name] = (tv, vv)
-            start = time.perf_counter()
-            runs["GRS"] = run_grs(p, s)
-            seconds["GRS"] += time.perf_counter() - start
-            start = time.perf_counter()
-            runs["CMA-ES IPOP"] = run_ipop(p, s)
-            seconds["CMA-ES IPOP"] += time.perf_counter() - start
-            for m, (tt, vv) in runs.items():
-                for k, eps in enumerate(ACCURACIES):
-                    ratios[m][s, k] = optima_found(tt, vv, p, eps) / p.n_optima
+        with ProcessPoolExecutor(args.jobs) as pool:
+            for s, (found, spent) in enumerate(pool.map(one_seed, [p] * seeds, range(seeds))):
+                for m in methods:
+                    ratios[m][s] = found[m]
+                    seconds[m] += spent[m]
         results[p.name] = {m: ratios[m].mean(axis=0).tolist() for m in methods}
         print(f"\n{p.name}: {p.n_optima} optima, {p.budget} evaluations, {seeds} seeds")
         print("| method | " + " | ".join(f"ε={e:g}" for e in ACCURACIES) + " | seconds/run |")

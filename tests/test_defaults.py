@@ -78,6 +78,7 @@ def test_the_readme_table_agrees() -> None:
         "sharing": "on" if d["sharing"] else "off",
         "transform": f'`"{d["transform"]}"` with relative β = {d["beta"]:g}',
         "boundary": f'`"{d["boundary"]}"`',
+        "search": f'`"{d["search"]}"`',
         "variant": f'`"{d["variant"]}"`',
     }
     assert d["relative_beta"] is True
@@ -113,9 +114,11 @@ def test_the_spelled_out_particle_defaults_are_its_defaults(seed: int) -> None:
     d = rlpf.DEFAULTS
     noise = {name: d[name] for name in ("eps0", "decay", "noise", "noise_scale")}
     implicit = rlpf.RLPF(UNIT2, seed=seed, search="particles")
-    explicit = rlpf.RLPF(UNIT2, seed=seed, **{**explicit_defaults(), **noise, "search": "particles"})
+    explicit = rlpf.RLPF(
+        UNIT2, seed=seed, **{**explicit_defaults(), **noise, "search": "particles"}
+    )
     # The noise options given without a search choose the particle search.
-    chosen = rlpf.RLPF(UNIT2, seed=seed, noise=d["noise"])
+    chosen = rlpf.RLPF(UNIT2, seed=seed, noise=str(d["noise"]))
     for _ in range(300):
         a, b, c = implicit.ask(), explicit.ask(), chosen.ask()
         np.testing.assert_array_equal(a, b)

@@ -86,8 +86,11 @@ def test_told_points_never_asked_found_lineages() -> None:
     opt = rlpf.RLPF([[0.0, 1.0]] * 2, seed=0, search="lineages")
     opt.tell(np.array([[0.2, 0.2], [0.8, 0.8]]), np.array([1.0, 2.0]))
     info = opt.lineages
+    assert info is not None
     # The best founder is the one exploitation samples: σ0 = 20% of the width, λ0 = 6 at d = 2.
+    mean = info.pop("mean")
     assert info == {"founded": 2, "retired": 0, "sigma": 0.2, "population": 6, "reward": 2.0}
+    np.testing.assert_array_equal(mean, [0.8, 0.8])  # the founder's tip, before it starts
     assert rlpf.RLPF([[0.0, 1.0]], seed=0, search="particles").lineages is None
 
 

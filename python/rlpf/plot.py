@@ -196,7 +196,8 @@ def scales(opt: RLPF, ax: Axes | None = None, *, window: int = 50) -> Axes:
     lineages = opt.lineages
     if lineages is not None:
         now = (
-            f"\nthe best now: σ = {lineages['sigma']:.3g} of the width, λ = {lineages['population']}"
+            f"\nthe running one: σ = {lineages['sigma']:.3g} of the width, "
+            f"λ = {lineages['population']}"
             if lineages["sigma"] is not None
             else ""
         )

@@ -205,17 +205,18 @@ impl Lineages {
         (self.founded, self.retired)
     }
 
-    /// The best live lineage's step size σ (a fraction of the width; the σ
-    /// of the large regime, for one not started), population λ and tip
-    /// reward (internal sense).
-    pub(crate) fn summary(&self) -> Option<(f64, u32, f64)> {
+    /// The running lineage's (or, while none runs, the best founder's) step
+    /// size σ (a fraction of the width; the σ of the large regime, for one
+    /// not started), population λ, tip reward (internal sense) and the mean
+    /// of its distribution (the tip, for one not started).
+    pub(crate) fn summary(&self) -> Option<(f64, u32, f64, &[f64])> {
         self.best
             .or_else(|| self.ranked().first().copied())
             .map(|i| {
                 let l = &self.live[i];
                 match &l.run {
-                    Some(run) => (run.sigma, run.lambda, l.reward),
-                    None => (SIGMA0, default_population(l.tip.len()), l.reward),
+                    Some(run) => (run.sigma, run.lambda, l.reward, &run.mean[..]),
+                    None => (SIGMA0, default_population(l.tip.len()), l.reward, &l.tip[..]),
                 }
             })
     }

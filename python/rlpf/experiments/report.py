@@ -297,7 +297,8 @@ def to_markdown(
         "",
         "## Sensitivity to ε0, λ, g and P_explore",
         "",
-        "One option changed at a time from the particle search with the library's defaults. 1-D: RLPF's late-trial "
+        "One option changed at a time from the particle search with the library's "
+        "defaults. 1-D: RLPF's late-trial "
         f"reward, mean ± std across {sweep.runs_1d} runs, and its late-trial spread (std "
         f"across runs per trial, averaged); 2-D: alternatives after 2000 trials, mean ± std "
         f"over {sweep.seeds_2d} seeds. GRS on the same seeds is the first row.",

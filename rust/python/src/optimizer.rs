@@ -241,9 +241,11 @@ impl PyRlpf {
     }
 
     /// With search="lineages": a dict of the lineages founded and retired so
-    /// far, and the step size σ (a fraction of each width), population λ and
-    /// tip reward of the best live one, the one exploitation samples (None
-    /// while there is none); None with search="particles".
+    /// far, and of the running lineage (the one exploitation samples; while
+    /// none runs, the best founder; None while there is none) the step size σ
+    /// (a fraction of each width), population λ, tip reward and "mean", the
+    /// mean of its search distribution (the tip, for a founder); None with
+    /// search="particles".
     #[getter]
     fn lineages<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, pyo3::types::PyDict>>> {
         let Some(((founded, retired), live)) = self.lock().lineages() else {
@@ -252,9 +254,10 @@ impl PyRlpf {
         let out = pyo3::types::PyDict::new(py);
         out.set_item("founded", founded)?;
         out.set_item("retired", retired)?;
-        out.set_item("sigma", live.map(|l| l.0))?;
-        out.set_item("population", live.map(|l| l.1))?;
-        out.set_item("reward", live.map(|l| l.2))?;
+        out.set_item("sigma", live.as_ref().map(|l| l.0))?;
+        out.set_item("population", live.as_ref().map(|l| l.1))?;
+        out.set_item("reward", live.as_ref().map(|l| l.2))?;
+        out.set_item("mean", live.map(|l| PyArray1::from_vec(py, l.3)))?;
         Ok(Some(out))
     }
 

@@ -188,12 +188,15 @@ impl Rlpf {
     }
 
     /// With [`Search::Lineages`]: lineages founded and retired so far, and
-    /// the step size σ (a fraction of the width), population λ and tip
-    /// reward (in the caller's sense) of the best live one, the one that
-    /// exploitation samples.
-    pub fn lineages(&self) -> Option<((u64, u64), Option<(f64, u32, f64)>)> {
+    /// of the running one (the one exploitation samples; while none runs,
+    /// the best founder) the step size σ (a fraction of the width),
+    /// population λ, tip reward (in the caller's sense) and the mean of its
+    /// search distribution (the tip, for a founder).
+    pub fn lineages(&self) -> Option<((u64, u64), Option<(f64, u32, f64, Vec<f64>)>)> {
         self.lineages.as_ref().map(|l| {
-            let live = l.summary().map(|(s, n, r)| (s, n, self.user(r)));
+            let live = l
+                .summary()
+                .map(|(s, n, r, m)| (s, n, self.user(r), m.to_vec()));
             (l.counts(), live)
         })
     }
