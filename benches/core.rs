@@ -21,7 +21,7 @@ use std::time::{Duration, Instant};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
-use rlpf::{Cdf, Config, Rlpf, Search};
+use rlpf::{Cdf, Config, Real, Rlpf, Search};
 
 const SIZES: [usize; 4] = [1_000, 10_000, 100_000, 1_000_000];
 // Pre-drawn uniforms, cycled through so the branch predictor cannot learn one z.
@@ -31,18 +31,18 @@ fn rng(seed: u64) -> Xoshiro256PlusPlus {
     Xoshiro256PlusPlus::seed_from_u64(seed)
 }
 
-fn weights(n: usize, seed: u64) -> Vec<f64> {
+fn weights(n: usize, seed: u64) -> Vec<Real> {
     let mut r = rng(seed);
-    (0..n).map(|_| 0.5 + r.random::<f64>()).collect()
+    (0..n).map(|_| 0.5 + r.random::<Real>()).collect()
 }
 
-fn uniforms(seed: u64) -> Vec<f64> {
+fn uniforms(seed: u64) -> Vec<Real> {
     let mut r = rng(seed);
-    (0..ZS).map(|_| r.random::<f64>()).collect()
+    (0..ZS).map(|_| r.random::<Real>()).collect()
 }
 
 /// The baseline: `min{i : P_i ≥ z·P_n}` by a linear scan (offset 0).
-fn linear_scan(prefix: &[f64], z: f64) -> usize {
+fn linear_scan(prefix: &[Real], z: Real) -> usize {
     let target = z * prefix[prefix.len() - 1];
     prefix
         .iter()
@@ -112,8 +112,8 @@ fn cdf_invert(c: &mut Criterion) {
     group.finish();
 }
 
-fn sphere(theta: &[f64]) -> f64 {
-    -theta.iter().map(|x| x * x).sum::<f64>()
+fn sphere(theta: &[Real]) -> Real {
+    -theta.iter().map(|x| x * x).sum::<Real>()
 }
 
 /// An optimiser on [-5, 5]^d holding exactly n particles: n − 64 uniform
@@ -132,10 +132,10 @@ fn prepared(d: usize, n: usize, kind: &str) -> Rlpf {
     let mut opt = Rlpf::new(cfg).unwrap();
     let mut r = rng(5);
     let m = n - WARM;
-    let thetas: Vec<f64> = (0..m * d)
-        .map(|_| -5.0 + 10.0 * r.random::<f64>())
+    let thetas: Vec<Real> = (0..m * d)
+        .map(|_| -5.0 + 10.0 * r.random::<Real>())
         .collect();
-    let rewards: Vec<f64> = thetas.chunks_exact(d).map(sphere).collect();
+    let rewards: Vec<Real> = thetas.chunks_exact(d).map(sphere).collect();
     opt.tell_batch(&thetas, &rewards).unwrap();
     let mut theta = vec![0.0; d];
     for _ in 0..WARM {
@@ -201,7 +201,7 @@ fn ask_tell(c: &mut Criterion) {
     group.finish();
 }
 
-fn himmelblau(t: &[f64]) -> f64 {
+fn himmelblau(t: &[Real]) -> Real {
     200.0 - (t[0] * t[0] + t[1] - 11.0).powi(2) - (t[0] + t[1] * t[1] - 7.0).powi(2)
 }
 
@@ -215,7 +215,7 @@ fn modes(c: &mut Criterion) {
         let mut thetas = vec![0.0; 2 * 1000];
         for _ in 0..n / 1000 {
             opt.ask_batch_into(&mut thetas, 1000).unwrap();
-            let rewards: Vec<f64> = thetas.chunks_exact(2).map(himmelblau).collect();
+            let rewards: Vec<Real> = thetas.chunks_exact(2).map(himmelblau).collect();
             opt.tell_batch(&thetas, &rewards).unwrap();
         }
         group.bench_function(BenchmarkId::new("d2", n), |b| {
@@ -241,7 +241,7 @@ fn modes_high_dim(c: &mut Criterion) {
                 let mut thetas = vec![0.0; D * 1000];
                 for _ in 0..n / 1000 {
                     opt.ask_batch_into(&mut thetas, 1000).unwrap();
-                    let rewards: Vec<f64> = thetas.chunks_exact(D).map(sphere).collect();
+                    let rewards: Vec<Real> = thetas.chunks_exact(D).map(sphere).collect();
                     opt.tell_batch(&thetas, &rewards).unwrap();
                 }
                 opt

@@ -16,7 +16,7 @@
 
 use std::time::Instant;
 
-use rlpf::{Cdf, Config, Resampling, Rlpf, Variant};
+use rlpf::{Cdf, Config, Real, Resampling, Rlpf, Variant};
 
 /// A kB figure of /proc/self/status (Linux), e.g. "VmHWM".
 fn status_kb(key: &str) -> Option<u64> {
@@ -28,10 +28,10 @@ fn status_kb(key: &str) -> Option<u64> {
 /// (max_k |H(k) − H'(k)|, max_k |H(k) − E(k)|) / H'(n): H' the prefix sums
 /// rebuilt from the weights g(R_i) as a fresh `Cdf`, E the same sums
 /// compensated (Neumaier), i.e. exact to a few ulps.
-fn drift(opt: &Rlpf) -> (f64, f64) {
+fn drift(opt: &Rlpf) -> (Real, Real) {
     let mut fresh = Cdf::with_capacity(opt.len());
-    let (mut sum, mut comp) = (0.0f64, 0.0f64);
-    let (mut vs_fresh, mut vs_exact) = (0.0f64, 0.0f64);
+    let (mut sum, mut comp) = (0.0 as Real, 0.0 as Real);
+    let (mut vs_fresh, mut vs_exact) = (0.0 as Real, 0.0 as Real);
     for i in 0..opt.len() {
         let w = opt.weight(i);
         fresh.push(w);
@@ -51,10 +51,10 @@ fn drift(opt: &Rlpf) -> (f64, f64) {
 }
 
 /// Two peaks of height 1000 at θ0 = ±25 (the paper's 2D problem, widened to d).
-fn reward(theta: &[f64]) -> f64 {
+fn reward(theta: &[Real]) -> Real {
     let x = theta[0];
-    let rest: f64 = theta[1..].iter().map(|t| t * t).sum();
-    1000.0 - f64::min((x + 25.0).abs(), (x - 25.0).abs()).powi(2) - rest
+    let rest: Real = theta[1..].iter().map(|t| t * t).sum();
+    1000.0 - Real::min((x + 25.0).abs(), (x - 25.0).abs()).powi(2) - rest
 }
 
 fn main() -> Result<(), rlpf::Error> {
@@ -87,7 +87,7 @@ fn main() -> Result<(), rlpf::Error> {
     let mut thetas = vec![0.0; batch * d];
     let mut rewards = vec![0.0; batch];
     let (start, mut done) = (Instant::now(), 0u64);
-    let (mut max_fresh, mut max_exact) = (0.0f64, 0.0f64);
+    let (mut max_fresh, mut max_exact) = (0.0 as Real, 0.0 as Real);
     let mut report = 100_000u64;
     while done < trials {
         let m = batch.min((trials - done) as usize);

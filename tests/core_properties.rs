@@ -5,11 +5,11 @@
 use proptest::prelude::*;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
-use rlpf::{Cdf, Config, MinReward, Resampling, Rlpf, Transform, Variant};
+use rlpf::{Cdf, Config, MinReward, Real, Resampling, Rlpf, Transform, Variant};
 
 /// The paper's lines 10–17, literally: normalise, accumulate, scan.
-fn linear_scan(w: &[f64], z: f64) -> usize {
-    let total: f64 = w.iter().sum();
+fn linear_scan(w: &[Real], z: Real) -> usize {
+    let total: Real = w.iter().sum();
     let mut h = 0.0;
     for (i, &x) in w.iter().enumerate() {
         h += x / total;
@@ -20,11 +20,11 @@ fn linear_scan(w: &[f64], z: f64) -> usize {
     w.len() - 1
 }
 
-fn reward(theta: &[f64]) -> f64 {
-    1000.0 - f64::min((theta[0] + 25.0).abs(), (theta[0] - 25.0).abs()).powi(2)
+fn reward(theta: &[Real]) -> Real {
+    1000.0 - Real::min((theta[0] + 25.0).abs(), (theta[0] - 25.0).abs()).powi(2)
 }
 
-fn run(opt: &mut Rlpf, trials: usize) -> Vec<f64> {
+fn run(opt: &mut Rlpf, trials: usize) -> Vec<Real> {
     let mut asks = Vec::new();
     let mut theta = vec![0.0; opt.dim()];
     for _ in 0..trials {
@@ -54,8 +54,8 @@ fn config(seed: u64, sir: bool) -> Config {
 proptest! {
     #[test]
     fn cdf_inversion_matches_linear_scan(
-        w in prop::collection::vec(1e-3f64..1e3, 1..200),
-        zs in prop::collection::vec(0.0f64..1.0, 1..50),
+        w in prop::collection::vec((1e-3 as Real)..1e3, 1..200),
+        zs in prop::collection::vec((0.0 as Real)..1.0, 1..50),
     ) {
         let mut cdf = Cdf::new();
         w.iter().for_each(|&x| cdf.push(x));
@@ -64,7 +64,7 @@ proptest! {
             // Normalising first (the scan) and scaling the target (the CDF) round
             // differently; they may differ only where z sits on a boundary.
             if fast != slow {
-                let h = |k: usize| w[..k].iter().sum::<f64>() / w.iter().sum::<f64>();
+                let h = |k: usize| w[..k].iter().sum::<Real>() / w.iter().sum::<Real>();
                 let edge = h(fast.max(slow));
                 prop_assert!((edge - z).abs() < 1e-9, "z = {z}: {fast} vs {slow}");
             }
@@ -73,7 +73,7 @@ proptest! {
 
     #[test]
     fn shift_weights_are_reward_minus_running_min(
-        rewards in prop::collection::vec(-1e6f64..1e6, 2..100),
+        rewards in prop::collection::vec(-(1e6 as Real)..1e6, 2..100),
     ) {
         let cfg = Config::new(&[(0.0, 1.0)])
             .unwrap()
@@ -83,10 +83,10 @@ proptest! {
         for &r in &rewards {
             opt.tell(&[0.5], r).unwrap();
         }
-        let min = rewards.iter().cloned().fold(f64::INFINITY, f64::min);
-        let max = rewards.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let min = rewards.iter().cloned().fold(Real::INFINITY, Real::min);
+        let max = rewards.iter().cloned().fold(Real::NEG_INFINITY, Real::max);
         let delta = 0.01 * (max - min);
-        let total: f64 = rewards.iter().map(|r| r - min + delta).sum();
+        let total: Real = rewards.iter().map(|r| r - min + delta).sum();
         for (i, &r) in rewards.iter().enumerate() {
             let want = (r - min + delta) / total;
             let got = opt.weight(i) / opt.cdf().total();
@@ -106,15 +106,15 @@ proptest! {
         seed in 0u64..1000,
         trials in 1usize..1500,
         sir in any::<bool>(),
-        radius in prop::option::of(0.0f64..30.0),
-        fraction in prop::option::of(0.5f64..1.0),
+        radius in prop::option::of((0.0 as Real)..30.0),
+        fraction in prop::option::of((0.5 as Real)..1.0),
     ) {
         let mut opt = Rlpf::new(config(seed, sir)).unwrap();
         run(&mut opt, trials);
         let modes = opt.modes(fraction.map(MinReward::Fraction), radius).unwrap();
         prop_assert!(!modes.is_empty(), "the best particle is always a mode");
-        let rewards: Vec<f64> = (0..opt.len()).map(|i| opt.reward(i)).collect();
-        let best = rewards.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let rewards: Vec<Real> = (0..opt.len()).map(|i| opt.reward(i)).collect();
+        let best = rewards.iter().cloned().fold(Real::NEG_INFINITY, Real::max);
         prop_assert_eq!(modes[0].reward, best);
         for (k, m) in modes.iter().enumerate() {
             prop_assert_eq!(opt.theta(m.index), &m.theta[..]);
@@ -127,7 +127,7 @@ proptest! {
             for other in &modes[k + 1..] {
                 prop_assert!(other.reward <= m.reward);
                 if let Some(r) = radius {
-                    let d2: f64 = m.theta.iter().zip(&other.theta).map(|(a, b)| (a - b) * (a - b)).sum();
+                    let d2: Real = m.theta.iter().zip(&other.theta).map(|(a, b)| (a - b) * (a - b)).sum();
                     prop_assert!(d2 >= r * r);
                 }
             }
@@ -150,7 +150,7 @@ proptest! {
 #[test]
 fn resampling_schemes_are_unbiased() {
     let w = [0.05, 1.0, 0.3, 2.5, 0.15, 1.0];
-    let total: f64 = w.iter().sum();
+    let total: Real = w.iter().sum();
     let mut cdf = Cdf::new();
     w.iter().for_each(|&x| cdf.push(x));
     let (m, reps) = (10, 20_000);
@@ -170,8 +170,8 @@ fn resampling_schemes_are_unbiased() {
             out.iter().for_each(|&i| counts[i] += 1);
         }
         for (i, &c) in counts.iter().enumerate() {
-            let expected = m as f64 * w[i] / total;
-            let mean = c as f64 / reps as f64;
+            let expected = m as Real * w[i] / total;
+            let mean = c as Real / reps as Real;
             // Multinomial's count variance is m·w(1−w) ≤ 2.5, so its mean over
             // 20 000 repeats has sd ≤ 0.011; 0.05 is over four sd.
             assert!(
@@ -186,7 +186,7 @@ fn resampling_schemes_are_unbiased() {
 fn capacity_bounds_the_set_and_keeps_the_best() {
     let mut opt = Rlpf::new(config(3, true)).unwrap();
     let mut theta = [0.0; 2];
-    let mut best = f64::NEG_INFINITY;
+    let mut best = Real::NEG_INFINITY;
     for _ in 0..5000 {
         opt.ask_into(&mut theta).unwrap();
         let r = reward(&theta);
@@ -207,7 +207,7 @@ fn sis_batch_ask_equals_single_asks() {
     run(&mut b, 100);
     let mut batch = vec![0.0; 2 * 16];
     a.ask_batch_into(&mut batch, 16).unwrap();
-    let singles: Vec<f64> = (0..16)
+    let singles: Vec<Real> = (0..16)
         .flat_map(|_| {
             let mut t = [0.0; 2];
             b.ask_into(&mut t).unwrap();
@@ -223,7 +223,7 @@ fn rejected_batch_changes_nothing() {
     run(&mut opt, 100);
     let before = opt.clone();
     let thetas = [0.0, 0.0, 1.0, 1.0, 2.0, 2.0];
-    assert!(opt.tell_batch(&thetas, &[1.0, f64::NAN, 3.0]).is_err());
+    assert!(opt.tell_batch(&thetas, &[1.0, Real::NAN, 3.0]).is_err());
     assert!(opt.tell_batch(&[0.0, 0.0, 99.0, 0.0], &[1.0, 2.0]).is_err());
     assert!(opt.tell_batch(&thetas, &[1.0, 2.0]).is_err());
     assert_eq!(opt, before);
@@ -258,6 +258,6 @@ fn grs_when_p_explore_is_one() {
         hist[t[0] as usize] += 1;
     }
     for &h in &hist {
-        assert!((h as f64 - 2000.0).abs() < 200.0, "{hist:?}");
+        assert!((h as Real - 2000.0).abs() < 200.0, "{hist:?}");
     }
 }

@@ -10,7 +10,7 @@ mod harness {
 
 use std::path::{Path, PathBuf};
 
-use rlpf::{Config, Error, Resampling, Rlpf, Variant};
+use rlpf::{Config, Error, Real, Resampling, Rlpf, Variant};
 
 fn corpus(target: &str) -> Vec<(PathBuf, Vec<u8>)> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -129,7 +129,7 @@ fn fixture_run() -> Rlpf {
     for _ in 0..300 {
         opt.ask_into(&mut theta).unwrap();
         let r = 1000.0
-            - f64::min((theta[0] + 25.0).abs(), (theta[0] - 25.0).abs()).powi(2)
+            - Real::min((theta[0] + 25.0).abs(), (theta[0] - 25.0).abs()).powi(2)
             - theta[1].powi(2);
         opt.tell(&theta, r).unwrap();
     }
@@ -140,14 +140,14 @@ fn fixture_run() -> Rlpf {
 /// are the bits of the next 10 asks, which a build running the same
 /// algorithm must reproduce.
 fn facts(opt: &Rlpf) -> Vec<(String, String)> {
-    let bits = |xs: &[f64]| -> String {
+    let bits = |xs: &[Real]| -> String {
         xs.iter()
             .map(|x| format!("{:016x}", x.to_bits()))
             .collect::<Vec<_>>()
             .join(" ")
     };
     let (best_theta, best_reward) = opt.best().unwrap();
-    let rewards: Vec<f64> = (0..opt.len()).map(|i| opt.reward(i)).collect();
+    let rewards: Vec<Real> = (0..opt.len()).map(|i| opt.reward(i)).collect();
     let mut next = opt.clone();
     let mut asks = vec![0.0; 20];
     next.ask_batch_into(&mut asks, 10).unwrap();
@@ -170,7 +170,7 @@ fn facts(opt: &Rlpf) -> Vec<(String, String)> {
     .collect()
 }
 
-fn fnv(xs: &[f64]) -> u64 {
+fn fnv(xs: &[Real]) -> u64 {
     let bytes: Vec<u8> = xs.iter().flat_map(|x| x.to_le_bytes()).collect();
     harness::fnv1a(&bytes)
 }

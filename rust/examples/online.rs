@@ -21,7 +21,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use rlpf::{Config, Resampling, Rlpf, Variant};
+use rlpf::{Config, Real, Resampling, Rlpf, Variant};
 
 /// Counts every allocation, so the example can check "no allocation per trial".
 struct Counting;
@@ -58,7 +58,7 @@ const POWER_CUT: u64 = 2_345;
 /// The simulated trial: the paper's two-dimensional reward (Section 7), maximal
 /// (1000) on the two circles |θ| = 25 and its ridges, and a trial that fails
 /// (a sensor glitch) on a deterministic tenth of the parameter space.
-fn trial(theta: &[f64; DIM]) -> Result<f64, &'static str> {
+fn trial(theta: &[Real; DIM]) -> Result<Real, &'static str> {
     if (theta[0] * 1e4).rem_euclid(10.0) < 1.0 {
         return Err("sensor glitch");
     }
@@ -81,16 +81,16 @@ fn new_optimizer() -> Result<Rlpf, rlpf::Error> {
 /// What one run did.
 #[derive(Default)]
 struct Log {
-    asked: Vec<[f64; DIM]>,
+    asked: Vec<[Real; DIM]>,
     dropped: u64,
     /// Allocations inside ask_into + tell from WARM_UP on.
     steady_allocations: usize,
     steady_trials: u64,
     /// Allocations inside ask_into + tell before WARM_UP (buffers growing).
     warm_up_allocations: usize,
-    loop_seconds: f64,
-    core_seconds: f64,
-    checkpoint_seconds: f64,
+    loop_seconds: Real,
+    core_seconds: Real,
+    checkpoint_seconds: Real,
     checkpoints: u64,
 }
 
@@ -187,9 +187,9 @@ fn main() -> Result<(), rlpf::Error> {
     let u = &uninterrupted;
     println!(
         "  {:.2} µs per trial in all; ask_into + tell {:.2} µs; a checkpoint {:.0} µs (every {EVERY})",
-        1e6 * u.loop_seconds / TRIALS as f64,
-        1e6 * u.core_seconds / TRIALS as f64,
-        1e6 * u.checkpoint_seconds / u.checkpoints as f64,
+        1e6 * u.loop_seconds / TRIALS as Real,
+        1e6 * u.core_seconds / TRIALS as Real,
+        1e6 * u.checkpoint_seconds / u.checkpoints as Real,
     );
     println!(
         "  {} particles in memory, {} resamplings; checkpoint {} bytes (postcard)",

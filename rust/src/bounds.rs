@@ -10,6 +10,7 @@
 //! assert!(rlpf::Bounds::new(&[(1.0, 1.0)]).is_err());
 //! ```
 
+use crate::real::Real;
 use alloc::vec::Vec;
 use rand::{Rng, RngExt};
 
@@ -19,19 +20,19 @@ use crate::error::{Error, Result};
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Bounds {
-    low: Vec<f64>,
-    high: Vec<f64>,
+    low: Vec<Real>,
+    high: Vec<Real>,
 }
 
 impl Bounds {
     /// Validates `[(low, high), ...]`.
-    pub fn new(bounds: &[(f64, f64)]) -> Result<Self> {
+    pub fn new(bounds: &[(Real, Real)]) -> Result<Self> {
         let (low, high) = bounds.iter().copied().unzip();
         Self::from_vecs(low, high)
     }
 
     /// Validates separate `low` and `high` vectors of equal length.
-    pub fn from_vecs(low: Vec<f64>, high: Vec<f64>) -> Result<Self> {
+    pub fn from_vecs(low: Vec<Real>, high: Vec<Real>) -> Result<Self> {
         if low.len() != high.len() {
             return Err(Error::Length {
                 what: "bounds high",
@@ -61,27 +62,27 @@ impl Bounds {
     }
 
     /// Lower corners.
-    pub fn low(&self) -> &[f64] {
+    pub fn low(&self) -> &[Real] {
         &self.low
     }
 
     /// Upper corners.
-    pub fn high(&self) -> &[f64] {
+    pub fn high(&self) -> &[Real] {
         &self.high
     }
 
     /// Width `high_j - low_j` of dimension `j`.
-    pub fn width(&self, j: usize) -> f64 {
+    pub fn width(&self, j: usize) -> Real {
         self.high[j] - self.low[j]
     }
 
     /// Whether every component is finite and inside the box (closed).
-    pub fn contains(&self, theta: &[f64]) -> bool {
+    pub fn contains(&self, theta: &[Real]) -> bool {
         theta.len() == self.dim() && self.check(None, theta).is_ok()
     }
 
     /// Checks one θ (its length must be d), naming particle `index` in the error.
-    pub(crate) fn check(&self, index: Option<usize>, theta: &[f64]) -> Result<()> {
+    pub(crate) fn check(&self, index: Option<usize>, theta: &[Real]) -> Result<()> {
         for (dim, ((&x, &l), &h)) in theta.iter().zip(&self.low).zip(&self.high).enumerate() {
             // Written so that NaN fails too.
             if !(x >= l && x <= h) {
@@ -98,9 +99,9 @@ impl Bounds {
     }
 
     /// Algorithm 1, line 7: θ ~ U(Θ), written into `out` (length d).
-    pub(crate) fn sample_uniform<R: Rng + ?Sized>(&self, rng: &mut R, out: &mut [f64]) {
+    pub(crate) fn sample_uniform<R: Rng + ?Sized>(&self, rng: &mut R, out: &mut [Real]) {
         for ((o, &l), &h) in out.iter_mut().zip(&self.low).zip(&self.high) {
-            let u: f64 = rng.random();
+            let u: Real = rng.random();
             // l + u·(h − l) with u in [0, 1) may round up to h; min keeps it inside.
             *o = (l + u * (h - l)).min(h);
         }
@@ -118,16 +119,16 @@ mod tests {
         assert_eq!(Bounds::new(&[]), Err(Error::EmptyBounds));
         assert!(Bounds::new(&[(0.0, 0.0)]).is_err());
         assert!(Bounds::new(&[(1.0, 0.0)]).is_err());
-        assert!(Bounds::new(&[(f64::NAN, 1.0)]).is_err());
-        assert!(Bounds::new(&[(0.0, f64::INFINITY)]).is_err());
-        assert!(Bounds::new(&[(-f64::MAX, f64::MAX)]).is_err());
+        assert!(Bounds::new(&[(Real::NAN, 1.0)]).is_err());
+        assert!(Bounds::new(&[(0.0, Real::INFINITY)]).is_err());
+        assert!(Bounds::new(&[(-Real::MAX, Real::MAX)]).is_err());
         assert!(Bounds::from_vecs(alloc::vec![0.0], alloc::vec![]).is_err());
     }
 
     #[test]
     fn uniform_samples_stay_inside() {
         let b =
-            Bounds::new(&[(-1e-9, 1e-9), (-1e9, 1e9), (3.0, 3.0 + f64::EPSILON * 4.0)]).unwrap();
+            Bounds::new(&[(-1e-9, 1e-9), (-1e9, 1e9), (3.0, 3.0 + Real::EPSILON * 4.0)]).unwrap();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
         let mut x = [0.0; 3];
         for _ in 0..10_000 {
@@ -140,7 +141,7 @@ mod tests {
     fn contains_rejects_nan_and_outside() {
         let b = Bounds::new(&[(0.0, 1.0)]).unwrap();
         assert!(b.contains(&[1.0]));
-        assert!(!b.contains(&[f64::NAN]));
+        assert!(!b.contains(&[Real::NAN]));
         assert!(!b.contains(&[1.0 + 1e-12]));
         assert!(!b.contains(&[0.5, 0.5]));
     }

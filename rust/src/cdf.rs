@@ -23,20 +23,21 @@
 //! assert_eq!(cdf.weight(1), 4.0);
 //! ```
 
+use crate::real::Real;
 use alloc::vec::Vec;
 
 /// Append-only prefix sums with a uniform additive offset per element.
 #[derive(Debug, Clone, Default, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Cdf {
-    prefix: Vec<f64>,
-    offset: f64,
+    prefix: Vec<Real>,
+    offset: Real,
     // Σ u_i², so that the effective sample size needs no pass over the weights.
-    sum_sq: f64,
+    sum_sq: Real,
     // Every BLOCK-th prefix sum: a small index that stays in cache, so a search
     // over millions of particles misses the cache a few times instead of ~log n.
     #[cfg_attr(feature = "serde", serde(skip))]
-    top: Vec<f64>,
+    top: Vec<Real>,
 }
 
 const BLOCK: usize = 64;
@@ -82,7 +83,7 @@ impl Cdf {
 
     /// Algorithm 1, line 12: appends `u` (its weight is `u + offset`).
     #[inline]
-    pub fn push(&mut self, u: f64) {
+    pub fn push(&mut self, u: Real) {
         let last = self.prefix.last().copied().unwrap_or(0.0);
         self.prefix.push(last + u);
         self.sum_sq += u * u;
@@ -92,58 +93,58 @@ impl Cdf {
     }
 
     /// The uniform offset c added to every stored value.
-    pub fn offset(&self) -> f64 {
+    pub fn offset(&self) -> Real {
         self.offset
     }
 
     /// Sets the offset c: every weight becomes `u_i + c`, in O(1).
-    pub fn set_offset(&mut self, c: f64) {
+    pub fn set_offset(&mut self, c: Real) {
         self.offset = c;
     }
 
     /// H(k) = P_k + k·c for k in 0..=len (H(0) = 0).
     #[inline]
-    pub fn cumulative(&self, k: usize) -> f64 {
+    pub fn cumulative(&self, k: usize) -> Real {
         if k == 0 {
             0.0
         } else {
-            self.prefix[k - 1] + k as f64 * self.offset
+            self.prefix[k - 1] + k as Real * self.offset
         }
     }
 
     /// H(n), the normaliser Σ w_j of line 11.
     #[inline]
-    pub fn total(&self) -> f64 {
+    pub fn total(&self) -> Real {
         self.cumulative(self.len())
     }
 
     /// The weight of element `i` (0-based), `H(i+1) − H(i)`.
-    pub fn weight(&self, i: usize) -> f64 {
+    pub fn weight(&self, i: usize) -> Real {
         self.cumulative(i + 1) - self.cumulative(i)
     }
 
     /// The raw prefix sums P_k (without the offset).
-    pub fn prefix_sums(&self) -> &[f64] {
+    pub fn prefix_sums(&self) -> &[Real] {
         &self.prefix
     }
 
     /// Algorithm 1, lines 14–17: the 0-based index of `min{i : H(i) ≥ z·H(n)}`
     /// for `z` in [0, 1), by binary search. Requires a non-empty CDF.
     #[inline]
-    pub fn invert(&self, z: f64) -> usize {
+    pub fn invert(&self, z: Real) -> usize {
         let target = z * self.total();
         let c = self.offset;
         // H(k) for the block boundaries k = (j+1)·BLOCK, then inside the block.
         let j = lower_bound(&self.top, target, c, BLOCK);
         let start = j * BLOCK;
         let end = (start + BLOCK).min(self.len());
-        let i = start + lower_bound(&self.prefix[start..end], target - start as f64 * c, c, 1);
+        let i = start + lower_bound(&self.prefix[start..end], target - start as Real * c, c, 1);
         // Rounding can put target above H(n); the last particle is then the answer.
         i.min(self.len().saturating_sub(1))
     }
 
     /// Replaces the contents by the given stored values (used by rebuilds and resampling).
-    pub fn rebuild<I: IntoIterator<Item = f64>>(&mut self, values: I) {
+    pub fn rebuild<I: IntoIterator<Item = Real>>(&mut self, values: I) {
         self.clear();
         for u in values {
             self.push(u);
@@ -151,12 +152,12 @@ impl Cdf {
     }
 
     /// The length and Σu² now, to [`Cdf::rollback`] tentative pushes.
-    pub(crate) fn mark(&self) -> (usize, f64) {
+    pub(crate) fn mark(&self) -> (usize, Real) {
         (self.len(), self.sum_sq)
     }
 
     /// Undoes the pushes since `mark` exactly.
-    pub(crate) fn rollback(&mut self, mark: (usize, f64)) {
+    pub(crate) fn rollback(&mut self, mark: (usize, Real)) {
         self.prefix.truncate(mark.0);
         self.top.truncate(mark.0 / BLOCK);
         self.sum_sq = mark.1;
@@ -175,8 +176,8 @@ impl Cdf {
     }
 
     /// Effective sample size `(Σw)² / Σw²` of the weights `w_i = u_i + c`, in [1, n].
-    pub fn ess(&self) -> f64 {
-        let n = self.len() as f64;
+    pub fn ess(&self) -> Real {
+        let n = self.len() as Real;
         if self.is_empty() {
             return 0.0;
         }
@@ -195,14 +196,14 @@ impl Cdf {
 /// The first j with `p[j] + (j+1)·step·c ≥ target`: a lower bound on an
 /// increasing sequence (the weights are > 0), by binary search.
 #[inline]
-fn lower_bound(p: &[f64], target: f64, c: f64, step: usize) -> usize {
+fn lower_bound(p: &[Real], target: Real, c: Real, step: usize) -> usize {
     if c == 0.0 {
         return p.partition_point(|&x| x < target);
     }
     let (mut lo, mut hi) = (0, p.len());
     while lo < hi {
         let mid = lo + (hi - lo) / 2;
-        if p[mid] + ((mid + 1) * step) as f64 * c < target {
+        if p[mid] + ((mid + 1) * step) as Real * c < target {
             lo = mid + 1;
         } else {
             hi = mid;
@@ -215,8 +216,8 @@ fn lower_bound(p: &[f64], target: f64, c: f64, step: usize) -> usize {
 mod tests {
     use super::*;
 
-    fn naive(w: &[f64], z: f64) -> usize {
-        let total: f64 = w.iter().sum();
+    fn naive(w: &[Real], z: Real) -> usize {
+        let total: Real = w.iter().sum();
         let mut h = 0.0;
         for (i, &x) in w.iter().enumerate() {
             h += x;
@@ -233,19 +234,19 @@ mod tests {
         let mut cdf = Cdf::new();
         w.iter().for_each(|&x| cdf.push(x));
         for k in 0..1000 {
-            let z = k as f64 / 1000.0;
+            let z = k as Real / 1000.0;
             assert_eq!(cdf.invert(z), naive(&w, z), "z = {z}");
         }
     }
 
     #[test]
     fn block_index_agrees_with_linear_scan_across_blocks() {
-        let w: alloc::vec::Vec<f64> = (0..1000).map(|i| 0.5 + ((i * 37) % 11) as f64).collect();
+        let w: alloc::vec::Vec<Real> = (0..1000).map(|i| 0.5 + ((i * 37) % 11) as Real).collect();
         let mut cdf = Cdf::new();
         w.iter().for_each(|&x| cdf.push(x - 0.25));
         cdf.set_offset(0.25);
         for k in 0..5000 {
-            let z = k as f64 / 5000.0;
+            let z = k as Real / 5000.0;
             assert_eq!(cdf.invert(z), naive(&w, z), "z = {z}");
         }
         let mark = cdf.mark();
@@ -268,7 +269,7 @@ mod tests {
             assert!((cdf.weight(i) - x).abs() < 1e-12);
         }
         for k in 0..100 {
-            let z = k as f64 / 100.0;
+            let z = k as Real / 100.0;
             assert_eq!(cdf.invert(z), naive(&w, z));
         }
     }
@@ -292,9 +293,9 @@ mod tests {
             cdf.push(u);
         }
         cdf.set_offset(1.5);
-        let w = [0.5f64, 1.5, 3.5];
-        let s: f64 = w.iter().sum();
-        let sq: f64 = w.iter().map(|x| x * x).sum();
+        let w = [0.5 as Real, 1.5, 3.5];
+        let s: Real = w.iter().sum();
+        let sq: Real = w.iter().map(|x| x * x).sum();
         assert!((cdf.ess() - s * s / sq).abs() < 1e-12);
     }
 }

@@ -4,6 +4,7 @@
 //! [`Error`], whose `Display` names the argument and the value so that the
 //! Python binding can pass the message on unchanged as a `ValueError`.
 
+use crate::real::Real;
 use core::fmt;
 
 /// Everything that can go wrong in rlpf, each variant naming what was wrong.
@@ -15,7 +16,7 @@ pub enum Error {
     /// The box Θ has no dimension.
     EmptyBounds,
     /// A dimension of Θ is not a finite interval with `low < high`.
-    InvalidBounds { dim: usize, low: f64, high: f64 },
+    InvalidBounds { dim: usize, low: Real, high: Real },
     /// A slice has the wrong length for the dimension (`what` names it).
     Length {
         what: &'static str,
@@ -24,25 +25,25 @@ pub enum Error {
     },
     /// A reward is NaN or infinite.
     /// `index` is the position in a batch, `None` for a single tell.
-    NonFiniteReward { index: Option<usize>, value: f64 },
+    NonFiniteReward { index: Option<usize>, value: Real },
     /// A θ component is NaN, infinite or outside Θ.
     ThetaOutOfBounds {
         index: Option<usize>,
         dim: usize,
-        value: f64,
-        low: f64,
-        high: f64,
+        value: Real,
+        low: Real,
+        high: Real,
     },
     /// A reward whose transformed weight g(R) is not finite and > 0.
     InvalidWeight {
         index: Option<usize>,
-        reward: f64,
-        weight: f64,
+        reward: Real,
+        weight: Real,
     },
     /// A configuration option has an invalid value (`name` is the option).
     InvalidOption {
         name: &'static str,
-        value: f64,
+        value: Real,
         expected: &'static str,
     },
     /// An operation needs an option that the configuration does not have.
@@ -182,12 +183,12 @@ mod tests {
     fn messages_name_argument_and_value() {
         let e = Error::NonFiniteReward {
             index: Some(3),
-            value: f64::NAN,
+            value: Real::NAN,
         };
         assert_eq!(e.to_string(), "reward[3] must be finite, got NaN");
         let e = Error::NonFiniteReward {
             index: None,
-            value: f64::INFINITY,
+            value: Real::INFINITY,
         };
         assert_eq!(e.to_string(), "reward must be finite, got inf");
         let e = Error::InvalidOption {

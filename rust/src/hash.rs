@@ -4,6 +4,8 @@
 //! to an adversary that could aim at collisions (a collision only merges
 //! two cells or two open asks).
 
+use crate::real::Real;
+
 const OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
 const PRIME: u64 = 0x0000_0100_0000_01b3;
 
@@ -18,8 +20,8 @@ pub(crate) fn fnv1a(words: impl IntoIterator<Item = u64>) -> u64 {
 /// The key of an ask: FNV-1a over the bits of θ, so that an ask and the tell
 /// of the same θ hash alike.
 #[inline]
-pub(crate) fn theta_key(theta: &[f64]) -> u64 {
-    fnv1a(theta.iter().map(|x| x.to_bits()))
+pub(crate) fn theta_key(theta: &[Real]) -> u64 {
+    fnv1a(theta.iter().map(|x| u64::from(x.to_bits())))
 }
 
 /// The position of the open ask `is` matches: the newest first (a single

@@ -49,6 +49,7 @@
 //! changes (the ranking); memory O(d) per live lineage, O(d²) for one with
 //! a shape, and O(d) per open ask.
 
+use crate::real::{self, Real};
 use alloc::collections::VecDeque;
 use alloc::vec::Vec;
 use rand::{Rng, RngExt};
@@ -76,11 +77,11 @@ pub const MU: usize = 3;
 /// The most live lineages at once.
 pub const MAX_LIVE: usize = 64;
 /// The initial step size, as a fraction of each dimension's width.
-pub const SIGMA0: f64 = 0.2;
+pub const SIGMA0: Real = 0.2;
 /// A step below this fraction of the width retires the lineage.
-pub const TOL_X: f64 = 1e-12;
+pub const TOL_X: Real = 1e-12;
 /// An improvement below this fraction of the tip's reward is none.
-pub const TOL_F: f64 = 1e-12;
+pub const TOL_F: Real = 1e-12;
 /// Children without an improvement after which a lineage retires, plus
 /// [`PATIENCE_PER_DIM`] per dimension: long enough for σ to shrink from
 /// [`SIGMA0`] by a factor 10³ on failures alone.
@@ -88,33 +89,33 @@ pub const PATIENCE: u64 = 100;
 /// See [`PATIENCE`].
 pub const PATIENCE_PER_DIM: u64 = 20;
 /// A lineage within this many of its steps of a better tip is a duplicate.
-pub const DUPLICATE_STEPS: f64 = 3.0;
+pub const DUPLICATE_STEPS: Real = 3.0;
 /// The most open asks remembered, as in [`crate::local_scale::MAX_PENDING`].
 pub const MAX_PENDING: usize = 1 << 12;
 
-const P_TARGET: f64 = 2.0 / 11.0;
-const C_P: f64 = 1.0 / 12.0;
-const P_THRESH: f64 = 0.44;
+const P_TARGET: Real = 2.0 / 11.0;
+const C_P: Real = 1.0 / 12.0;
+const P_THRESH: Real = 0.44;
 const ANCESTORS: usize = 5;
-const MAX_SIGMA: f64 = 1.0;
+const MAX_SIGMA: Real = 1.0;
 
 /// One (1+1)-CMA-ES: its tip, step size, success rate and shape.
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct Lineage {
     id: u64,
-    tip: Vec<f64>,
+    tip: Vec<Real>,
     // In the internal, maximised sense.
-    reward: f64,
-    sigma: f64,
-    p_succ: f64,
+    reward: Real,
+    sigma: Real,
+    p_succ: Real,
     // A factor of C = AAᵀ and its inverse, row-major d×d, and the evolution
     // path; all three empty while C is the identity.
-    a: Vec<f64>,
-    a_inv: Vec<f64>,
-    path: Vec<f64>,
+    a: Vec<Real>,
+    a_inv: Vec<Real>,
+    path: Vec<Real>,
     // The rewards of the last tips it replaced, oldest first.
-    ancestors: Vec<f64>,
+    ancestors: Vec<Real>,
     // Children told since the tip last improved by more than TOL_F.
     stalled: u64,
 }
@@ -125,10 +126,10 @@ struct Pending {
     key: u64,
     lineage: u64,
     // σ at the ask: the step in units of σ is what the shape learns from.
-    sigma: f64,
+    sigma: Real,
     // The tip's reward at the ask: a child succeeds against the parent it
     // was drawn from, even when a sibling of its batch has moved the tip.
-    parent: f64,
+    parent: Real,
     // Whether the bounds changed the step (then only σ learns from it).
     folded: bool,
 }
@@ -144,17 +145,17 @@ pub(crate) struct Lineages {
     pending: VecDeque<Pending>,
     // The step A·z of each open ask in units of σ and of the width, d per
     // entry, in the order of `pending`.
-    zs: VecDeque<f64>,
+    zs: VecDeque<Real>,
     founded: u64,
     retired: u64,
     // The tips of the last lineages retired as converged (at most MAX_LIVE),
     // for the duplicate test.
-    done: VecDeque<(Vec<f64>, f64)>,
+    done: VecDeque<(Vec<Real>, Real)>,
     // The step of the ask or tell in progress, and a work vector.
     #[cfg_attr(feature = "serde", serde(skip))]
-    scratch: Vec<f64>,
+    scratch: Vec<Real>,
     #[cfg_attr(feature = "serde", serde(skip))]
-    work: Vec<f64>,
+    work: Vec<Real>,
 }
 
 use crate::hash::theta_key as key;
@@ -176,7 +177,7 @@ impl PartialEq for Lineages {
 /// The normalised prefix sums of the CMA-ES log-rank weights
 /// ln(n + ½) − ln i over n = 1, 2, 3 ranked tips (tested against that
 /// formula): a constant table, so an ask computes no logarithm.
-const RANK_CDF: [[f64; MU]; MU] = [
+const RANK_CDF: [[Real; MU]; MU] = [
     [1.0, 1.0, 1.0],
     [0.804_162_859_932_729_5, 1.0, 1.0],
     [0.637_042_571_241_216_8, 0.921_612_828_679_249_7, 1.0],
@@ -190,7 +191,7 @@ impl Lineages {
 
     /// Each live lineage's step size σ (fraction of the width) and tip reward
     /// (internal sense), best first.
-    pub(crate) fn summary(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
+    pub(crate) fn summary(&self) -> impl Iterator<Item = (Real, Real)> + '_ {
         self.top
             .iter()
             .map(|&i| (self.live[i].sigma, self.live[i].reward))
@@ -206,20 +207,20 @@ impl Lineages {
     pub(crate) fn ask<R: Rng + ?Sized>(
         &mut self,
         rng: &mut R,
-        out: &mut [f64],
+        out: &mut [Real],
         bounds: &Bounds,
         boundary: Boundary,
     ) {
         let n = self.top.len();
         // Lines 14–17 over the ranked tips: invert their cumulative weights.
-        let u: f64 = rng.random();
+        let u: Real = rng.random();
         let cumulative = &RANK_CDF[n - 1][..n];
         let pick = self.top[cumulative.iter().position(|&h| u < h).unwrap_or(n - 1)];
         let d = out.len();
         let lin = &self.live[pick];
         self.work.clear();
         for _ in 0..d {
-            let v: f64 = rng.sample(StandardNormal);
+            let v: Real = rng.sample(StandardNormal);
             self.work.push(v);
         }
         self.scratch.clear();
@@ -228,7 +229,7 @@ impl Lineages {
         } else {
             let z = &self.work;
             self.scratch
-                .extend((0..d).map(|j| (0..d).map(|k| lin.a[j * d + k] * z[k]).sum::<f64>()));
+                .extend((0..d).map(|j| (0..d).map(|k| lin.a[j * d + k] * z[k]).sum::<Real>()));
         }
         let mut folded = false;
         for j in 0..d {
@@ -265,7 +266,7 @@ impl Lineages {
 
     /// A told particle (θ, internal reward r): a child updates its lineage,
     /// any other θ founds one.
-    pub(crate) fn told(&mut self, theta: &[f64], r: f64, bounds: &Bounds) {
+    pub(crate) fn told(&mut self, theta: &[Real], r: Real, bounds: &Bounds) {
         let d = theta.len();
         let k = key(theta);
         let found = crate::hash::find_open(&self.pending, |p| p.key == k);
@@ -284,7 +285,7 @@ impl Lineages {
         }
     }
 
-    fn found(&mut self, theta: &[f64], r: f64) {
+    fn found(&mut self, theta: &[Real], r: Real) {
         let lineage = Lineage {
             id: self.next_id,
             tip: theta.to_vec(),
@@ -307,7 +308,7 @@ impl Lineages {
                 .enumerate()
                 .min_by(|a, b| a.1.reward.total_cmp(&b.1.reward))
                 .map(|(i, l)| (i, l.reward))
-                .unwrap_or((0, f64::INFINITY));
+                .unwrap_or((0, Real::INFINITY));
             self.retired += 1;
             if r <= w {
                 return;
@@ -320,14 +321,14 @@ impl Lineages {
 
     /// A child of lineage `j` told: the success rule, the shape, the tip.
     /// `scratch` holds the child's step y = A·z (in units of σ and width).
-    fn update(&mut self, j: usize, theta: &[f64], r: f64, asked: Pending, bounds: &Bounds) {
-        let d = theta.len() as f64;
+    fn update(&mut self, j: usize, theta: &[Real], r: Real, asked: Pending, bounds: &Bounds) {
+        let d = theta.len() as Real;
         let (y, work) = (&self.scratch, &mut self.work);
         let lin = &mut self.live[j];
         let success = r >= asked.parent;
         lin.p_succ = (1.0 - C_P) * lin.p_succ + if success { C_P } else { 0.0 };
         let damp = 1.0 + d / 2.0;
-        lin.sigma = (lin.sigma * libm::exp((lin.p_succ - P_TARGET) / (damp * (1.0 - P_TARGET))))
+        lin.sigma = (lin.sigma * real::exp((lin.p_succ - P_TARGET) / (damp * (1.0 - P_TARGET))))
             .min(MAX_SIGMA);
         // The shape learns only from steps the bounds left alone, taken at
         // the σ the tip still has (a batch may have moved it since the ask).
@@ -336,7 +337,7 @@ impl Lineages {
             lin.learn_success(y, work);
         }
         if success && r >= lin.reward {
-            if r - lin.reward > TOL_F * libm::fabs(lin.reward) {
+            if r - lin.reward > TOL_F * real::fabs(lin.reward) {
                 lin.stalled = 0;
             } else {
                 lin.stalled += 1;
@@ -374,11 +375,11 @@ impl Lineages {
     /// within [`DUPLICATE_STEPS`] steps of a tip at least as good (live, or
     /// retired as converged): it is refining a mode another lineage has, so
     /// its effort goes elsewhere. Distances are in units of each width.
-    fn duplicate(&self, j: usize, step: f64, bounds: &Bounds) -> bool {
+    fn duplicate(&self, j: usize, step: Real, bounds: &Bounds) -> bool {
         let lin = &self.live[j];
         let reach = DUPLICATE_STEPS * step;
-        let near = |tip: &[f64]| {
-            let d2: f64 = tip
+        let near = |tip: &[Real]| {
+            let d2: Real = tip
                 .iter()
                 .zip(&lin.tip)
                 .enumerate()
@@ -479,15 +480,15 @@ impl Lineage {
     /// √(c_c(2 − c_c))·y, then C ← (1 − c⁺)C + c⁺·ppᵀ as a rank-one update
     /// of A along w = A⁻¹p; while the success rate is above the threshold
     /// the path only fades.
-    fn learn_success(&mut self, y: &[f64], work: &mut Vec<f64>) {
+    fn learn_success(&mut self, y: &[Real], work: &mut Vec<Real>) {
         let d = y.len();
-        let cc = 2.0 / (d as f64 + 2.0);
+        let cc = 2.0 / (d as Real + 2.0);
         if self.p_succ >= P_THRESH {
             self.path.iter_mut().for_each(|p| *p *= 1.0 - cc);
             return;
         }
         self.ensure_shape(d);
-        let gain = libm::sqrt(cc * (2.0 - cc));
+        let gain = real::sqrt(cc * (2.0 - cc));
         for (p, &v) in self.path.iter_mut().zip(y) {
             *p = (1.0 - cc) * *p + gain * v;
         }
@@ -495,49 +496,49 @@ impl Lineage {
         work.extend((0..d).map(|i| {
             (0..d)
                 .map(|k| self.a_inv[i * d + k] * self.path[k])
-                .sum::<f64>()
+                .sum::<Real>()
         }));
-        let ww: f64 = work.iter().map(|v| v * v).sum();
+        let ww: Real = work.iter().map(|v| v * v).sum();
         if !(ww > 0.0 && ww.is_finite()) {
             return;
         }
-        let c = 2.0 / ((d * d) as f64 + 6.0);
-        let alpha = libm::sqrt(1.0 - c);
-        let beta = alpha / ww * (libm::sqrt(1.0 + c * ww / (1.0 - c)) - 1.0);
+        let c = 2.0 / ((d * d) as Real + 6.0);
+        let alpha = real::sqrt(1.0 - c);
+        let beta = alpha / ww * (real::sqrt(1.0 + c * ww / (1.0 - c)) - 1.0);
         rank_one(&mut self.a, &mut self.a_inv, work, alpha, beta);
     }
 
     /// A failure worse than the fifth ancestor (Arnold & Hansen 2010):
     /// C ← (1 + c⁻)C − c⁻·(Az)(Az)ᵀ, with z = A⁻¹y and c⁻ clamped so that C
     /// stays positive definite.
-    fn learn_failure(&mut self, y: &[f64], work: &mut Vec<f64>) {
+    fn learn_failure(&mut self, y: &[Real], work: &mut Vec<Real>) {
         let d = y.len();
         self.ensure_shape(d);
         work.clear();
-        work.extend((0..d).map(|i| (0..d).map(|k| self.a_inv[i * d + k] * y[k]).sum::<f64>()));
-        let zz: f64 = work.iter().map(|v| v * v).sum();
+        work.extend((0..d).map(|i| (0..d).map(|k| self.a_inv[i * d + k] * y[k]).sum::<Real>()));
+        let zz: Real = work.iter().map(|v| v * v).sum();
         if !(zz > 0.0 && zz.is_finite()) {
             return;
         }
-        let mut c = 0.4 / (libm::pow(d as f64, 1.6) + 1.0);
+        let mut c = 0.4 / (real::pow(d as Real, 1.6) + 1.0);
         if zz > 1.0 {
             c = c.min(0.5 / (zz - 1.0));
         }
-        let alpha = libm::sqrt(1.0 + c);
-        let beta = alpha / zz * (libm::sqrt(1.0 - c * zz / (1.0 + c)) - 1.0);
+        let alpha = real::sqrt(1.0 + c);
+        let beta = alpha / zz * (real::sqrt(1.0 - c * zz / (1.0 + c)) - 1.0);
         rank_one(&mut self.a, &mut self.a_inv, work, alpha, beta);
     }
 
     /// The longest row of A: the largest standard deviation of C along an
     /// axis, in units of σ.
-    fn longest_axis(&self) -> f64 {
+    fn longest_axis(&self) -> Real {
         let d = self.tip.len();
         if self.a.is_empty() {
             return 1.0;
         }
         (0..d)
-            .map(|i| libm::sqrt(self.a[i * d..(i + 1) * d].iter().map(|v| v * v).sum()))
-            .fold(0.0, f64::max)
+            .map(|i| real::sqrt(self.a[i * d..(i + 1) * d].iter().map(|v| v * v).sum()))
+            .fold(0.0, Real::max)
     }
 }
 
@@ -545,16 +546,16 @@ impl Lineage {
 /// A⁻¹ ← (A⁻¹ − γ·v(vᵀA⁻¹))/α with γ = β/(α + β‖v‖²): the O(d²) rank-one
 /// update of a factor of C and of its inverse. `work` holds v on entry; it
 /// is used for Av and vᵀA⁻¹ too.
-fn rank_one(a: &mut [f64], a_inv: &mut [f64], work: &mut Vec<f64>, alpha: f64, beta: f64) {
+fn rank_one(a: &mut [Real], a_inv: &mut [Real], work: &mut Vec<Real>, alpha: Real, beta: Real) {
     let d = work.len();
-    let vv: f64 = work.iter().map(|x| x * x).sum();
+    let vv: Real = work.iter().map(|x| x * x).sum();
     let gamma = beta / (alpha + beta * vv);
     for i in 0..d {
-        let av: f64 = (0..d).map(|k| a[i * d + k] * work[k]).sum();
+        let av: Real = (0..d).map(|k| a[i * d + k] * work[k]).sum();
         work.push(av);
     }
     for k in 0..d {
-        let va: f64 = (0..d).map(|i| work[i] * a_inv[i * d + k]).sum();
+        let va: Real = (0..d).map(|i| work[i] * a_inv[i * d + k]).sum();
         work.push(va);
     }
     let (v, rest) = work.split_at(d);
@@ -574,14 +575,14 @@ mod tests {
     use rand_xoshiro::Xoshiro256PlusPlus;
 
     /// The log-rank weight of rank i (0-based) among `n` ranked tips.
-    fn rank_weight(i: usize, n: usize) -> f64 {
-        libm::log(n as f64 + 0.5) - libm::log(i as f64 + 1.0)
+    fn rank_weight(i: usize, n: usize) -> Real {
+        real::log(n as Real + 0.5) - real::log(i as Real + 1.0)
     }
 
     #[test]
     fn the_rank_table_is_the_cma_log_weights() {
         for n in 1..=MU {
-            let total: f64 = (0..n).map(|i| rank_weight(i, n)).sum();
+            let total: Real = (0..n).map(|i| rank_weight(i, n)).sum();
             let mut h = 0.0;
             for i in 0..n {
                 h += rank_weight(i, n) / total;
@@ -592,9 +593,9 @@ mod tests {
 
     #[test]
     fn rank_weights_are_the_cma_log_weights() {
-        let w: Vec<f64> = (0..3).map(|i| rank_weight(i, 3)).collect();
-        let s: f64 = w.iter().sum();
-        let p: Vec<f64> = w.iter().map(|x| (x / s * 100.0).round()).collect();
+        let w: Vec<Real> = (0..3).map(|i| rank_weight(i, 3)).collect();
+        let s: Real = w.iter().sum();
+        let p: Vec<Real> = w.iter().map(|x| (x / s * 100.0).round()).collect();
         assert_eq!(p, [64.0, 28.0, 8.0]);
     }
 
@@ -616,8 +617,8 @@ mod tests {
         let mut work = Vec::new();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
         for i in 0..300 {
-            let y: Vec<f64> = (0..d)
-                .map(|_| 3.0 * rng.sample::<f64, _>(StandardNormal))
+            let y: Vec<Real> = (0..d)
+                .map(|_| 3.0 * rng.sample::<Real, _>(StandardNormal))
                 .collect();
             if i % 3 == 0 {
                 lin.learn_failure(&y, &mut work);
@@ -627,14 +628,14 @@ mod tests {
         }
         for i in 0..d {
             for k in 0..d {
-                let p: f64 = (0..d)
+                let p: Real = (0..d)
                     .map(|m| lin.a[i * d + m] * lin.a_inv[m * d + k])
                     .sum();
                 let want = if i == k { 1.0 } else { 0.0 };
                 assert!((p - want).abs() < 1e-9, "{i} {k}: {p}");
             }
         }
-        let det = |a: &[f64]| {
+        let det = |a: &[Real]| {
             a[0] * (a[4] * a[8] - a[5] * a[7]) - a[1] * (a[3] * a[8] - a[5] * a[6])
                 + a[2] * (a[3] * a[7] - a[4] * a[6])
         };
@@ -646,12 +647,12 @@ mod tests {
         // Maximise −(x² + 1e4·y²) from a corner: A stretches along x, and the
         // tip reaches the optimum before the lineage retires.
         let b = Bounds::new(&[(-5.0, 5.0), (-5.0, 5.0)]).unwrap();
-        let f = |t: &[f64]| -(t[0] * t[0] + 1e4 * t[1] * t[1]);
+        let f = |t: &[Real]| -(t[0] * t[0] + 1e4 * t[1] * t[1]);
         for seed in 0..5 {
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
             let mut ls = Lineages::default();
             ls.told(&[4.0, 4.0], f(&[4.0, 4.0]), &b);
-            let (mut best, mut ratio) = (f64::NEG_INFINITY, 0.0f64);
+            let (mut best, mut ratio) = (Real::NEG_INFINITY, 0.0 as Real);
             let mut x = [0.0; 2];
             while ls.can_exploit() {
                 ls.ask(&mut rng, &mut x, &b, Boundary::Reflect);
@@ -659,7 +660,7 @@ mod tests {
                 best = best.max(r);
                 ls.told(&x, r, &b);
                 if let Some(l) = ls.live.first().filter(|l| !l.a.is_empty()) {
-                    let row = |i: usize| libm::sqrt(l.a[2 * i].powi(2) + l.a[2 * i + 1].powi(2));
+                    let row = |i: usize| real::sqrt(l.a[2 * i].powi(2) + l.a[2 * i + 1].powi(2));
                     ratio = ratio.max(row(0) / row(1));
                 }
             }

@@ -51,6 +51,7 @@
 //! # Ok::<(), rlpf::Error>(())
 //! ```
 
+use crate::real::Real;
 use alloc::collections::VecDeque;
 use alloc::vec::Vec;
 
@@ -68,14 +69,14 @@ pub enum NoiseScale {
 }
 
 /// e^(1/3): the step-size factor after a success (Kern et al. 2004).
-pub const SUCCESS_FACTOR: f64 = 1.395_612_425_086_089_5;
+pub const SUCCESS_FACTOR: Real = 1.395_612_425_086_089_5;
 /// e^(−1/12): the factor after a failure; 4 failures undo one success.
-pub const FAILURE_FACTOR: f64 = 0.920_044_414_629_323_2;
+pub const FAILURE_FACTOR: Real = 0.920_044_414_629_323_2;
 /// The smallest scale, relative to ε_n: far below any useful precision, but
 /// it keeps the noise a normal float.
-pub const MIN_SCALE: f64 = 1e-12;
+pub const MIN_SCALE: Real = 1e-12;
 /// The largest scale: never more noise than the paper's ε_n.
-pub const MAX_SCALE: f64 = 1.0;
+pub const MAX_SCALE: Real = 1.0;
 /// Open asks remembered for matching children to parents; older ones are
 /// forgotten (their children count as exploration particles).
 pub const MAX_PENDING: usize = 1 << 16;
@@ -93,12 +94,12 @@ struct Pending {
 #[derive(Debug, Clone, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct LocalScales {
-    scales: Vec<f64>,
+    scales: Vec<Real>,
     // The best child that improved on each particle (u32::MAX: none yet).
     better: Vec<u32>,
     pending: VecDeque<Pending>,
     #[cfg_attr(feature = "serde", serde(skip))]
-    spare: Vec<f64>,
+    spare: Vec<Real>,
 }
 
 // The spare buffer is scratch space, not state.
@@ -113,12 +114,12 @@ use crate::hash::theta_key as key;
 impl LocalScales {
     /// The scale of particle `i`.
     #[inline]
-    pub(crate) fn scale(&self, i: usize) -> f64 {
+    pub(crate) fn scale(&self, i: usize) -> Real {
         self.scales[i]
     }
 
     /// The scales, one per particle.
-    pub(crate) fn scales(&self) -> &[f64] {
+    pub(crate) fn scales(&self) -> &[Real] {
         &self.scales
     }
 
@@ -152,7 +153,7 @@ impl LocalScales {
     }
 
     /// Records that `theta` was asked as a child of `parent`.
-    pub(crate) fn asked(&mut self, theta: &[f64], parent: usize) {
+    pub(crate) fn asked(&mut self, theta: &[Real], parent: usize) {
         if self.pending.len() == MAX_PENDING {
             self.pending.pop_front();
         }
@@ -164,7 +165,7 @@ impl LocalScales {
 
     /// A told particle: updates its parent's scale by the success rule and
     /// appends the child's. `rewards` are the particles' rewards (maximised).
-    pub(crate) fn told(&mut self, theta: &[f64], reward: f64, rewards: &[f64]) {
+    pub(crate) fn told(&mut self, theta: &[Real], reward: Real, rewards: &[Real]) {
         let k = key(theta);
         let found = crate::hash::find_open(&self.pending, |p| p.key == k);
         // A quarter of the failing children defer to their parent: picking one
@@ -218,7 +219,7 @@ impl LocalScales {
     /// strictly better; a compressed path to a tip), so no chain can cycle
     /// and `tip` always ends.
     #[cfg(any(test, feature = "serde"))]
-    pub(crate) fn is_consistent(&self, rewards: &[f64]) -> bool {
+    pub(crate) fn is_consistent(&self, rewards: &[Real]) -> bool {
         let n = rewards.len();
         let expected = n;
         let up = |i: usize, b: usize| rewards[b] > rewards[i] || rewards[b] == rewards[i] && b > i;
@@ -241,13 +242,14 @@ impl LocalScales {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::real;
 
     #[test]
     fn factors_are_the_one_fifth_rule() {
-        assert!((SUCCESS_FACTOR - libm::exp(1.0 / 3.0)).abs() < 1e-15);
-        assert!((FAILURE_FACTOR - libm::exp(-1.0 / 12.0)).abs() < 1e-15);
+        assert!((SUCCESS_FACTOR - real::exp(1.0 / 3.0)).abs() < 1e-15);
+        assert!((FAILURE_FACTOR - real::exp(-1.0 / 12.0)).abs() < 1e-15);
         // One success and four failures leave the scale where it was.
-        assert!((SUCCESS_FACTOR * libm::pow(FAILURE_FACTOR, 4.0) - 1.0).abs() < 1e-14);
+        assert!((SUCCESS_FACTOR * real::pow(FAILURE_FACTOR, 4.0) - 1.0).abs() < 1e-14);
     }
 
     #[test]
@@ -307,7 +309,7 @@ mod tests {
         let mut ls = LocalScales::default();
         ls.told(&[0.0], 1.0, &[]);
         for i in 0..100 {
-            ls.asked(&[i as f64 + 0.5], 0); // failed trials: never told
+            ls.asked(&[i as Real + 0.5], 0); // failed trials: never told
         }
         ls.asked(&[7.0], 0);
         ls.told(&[7.0], 0.0, &[1.0]);
@@ -321,7 +323,7 @@ mod tests {
         ls.told(&[0.0], 1.0, &[]);
         let mut rewards = alloc::vec![1.0];
         for i in 0..2000 {
-            let theta = [i as f64 + 1.0];
+            let theta = [i as Real + 1.0];
             ls.asked(&theta, 0);
             ls.told(&theta, 0.0, &rewards);
             rewards.push(0.0);

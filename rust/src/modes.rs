@@ -41,9 +41,9 @@
 //!
 //! # Example
 //! ```
-//! use rlpf::{Config, MinReward, Rlpf};
+//! use rlpf::{Config, MinReward, Real, Rlpf};
 //! // Two equal peaks, at θ = 1 and θ = 4.
-//! let f = |x: f64| -f64::min((x - 1.0).powi(2), (x - 4.0).powi(2));
+//! let f = |x: Real| -Real::min((x - 1.0).powi(2), (x - 4.0).powi(2));
 //! let mut opt = Rlpf::new(Config::new(&[(0.0, 5.0)])?.seed(3))?;
 //! let mut theta = [0.0];
 //! for _ in 0..2000 {
@@ -57,6 +57,7 @@
 //! # Ok::<(), rlpf::Error>(())
 //! ```
 
+use crate::real::{self, Real};
 use alloc::vec;
 use alloc::vec::Vec;
 
@@ -64,30 +65,30 @@ use crate::error::{Error, Result};
 use crate::rlpf::Rlpf;
 
 /// φ of nearest-better clustering (Preuss 2010).
-pub const PHI: f64 = 2.0;
+pub const PHI: Real = 2.0;
 
 /// The lowest reward a mode may have.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum MinReward {
     /// A reward, in the caller's sense.
-    Absolute(f64),
+    Absolute(Real),
     /// A fraction f in (0, 1] of the best reward: rewards within (1 − f)·|best|
     /// of the best (costs likewise, with `minimize`).
-    Fraction(f64),
+    Fraction(Real),
 }
 
 /// One distinct optimum.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mode {
     /// θ of the best particle of the basin.
-    pub theta: Vec<f64>,
+    pub theta: Vec<Real>,
     /// Its reward, in the caller's sense.
-    pub reward: f64,
+    pub reward: Real,
     /// Particles in the basin (merged basins included).
     pub count: usize,
     /// Root mean square distance of the basin's particles to `theta`, in
     /// parameter units.
-    pub spread: f64,
+    pub spread: Real,
     /// The index of the particle (as in [`Rlpf::theta`]).
     pub index: usize,
 }
@@ -194,7 +195,7 @@ impl Marks {
 /// marked in rank order, so the marked neighbours of a particle along a
 /// direction are its better particles nearest along it.
 struct Projected<'a> {
-    x: &'a [f64],
+    x: &'a [Real],
     d: usize,
     // For each direction: the particles in order along it, and each one's position.
     sorted: Vec<Vec<u32>>,
@@ -205,16 +206,16 @@ struct Projected<'a> {
 }
 
 impl<'a> Projected<'a> {
-    fn new(x: &'a [f64], d: usize) -> Self {
+    fn new(x: &'a [Real], d: usize) -> Self {
         use rand::SeedableRng;
         use rand_distr::{Distribution, StandardNormal};
         let n = x.len() / d;
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(0x6e62_635f_7270);
         let mut sorted = Vec::with_capacity(PROJECTIONS);
         let mut pos = Vec::with_capacity(PROJECTIONS);
-        let mut along = vec![0.0f64; n];
+        let mut along = vec![0.0 as Real; n];
         for _ in 0..PROJECTIONS {
-            let dir: Vec<f64> = (0..d).map(|_| StandardNormal.sample(&mut rng)).collect();
+            let dir: Vec<Real> = (0..d).map(|_| StandardNormal.sample(&mut rng)).collect();
             for (i, a) in along.iter_mut().enumerate() {
                 *a = x[i * d..(i + 1) * d]
                     .iter()
@@ -246,7 +247,7 @@ impl<'a> Projected<'a> {
     }
 
     #[inline]
-    fn point(&self, i: u32) -> &[f64] {
+    fn point(&self, i: u32) -> &[Real] {
         let i = i as usize;
         &self.x[i * self.d..(i + 1) * self.d]
     }
@@ -260,9 +261,9 @@ impl<'a> Projected<'a> {
 
     /// The nearest of `i`'s candidates (index, squared distance): its
     /// marked (better) neighbours along each direction, or all neighbours.
-    fn nearest(&mut self, i: u32, better: bool, distinct: bool) -> Option<(u32, f64)> {
+    fn nearest(&mut self, i: u32, better: bool, distinct: bool) -> Option<(u32, Real)> {
         self.seen.clear();
-        let mut best = (NONE, f64::INFINITY);
+        let mut best = (NONE, Real::INFINITY);
         let q = i as usize;
         for p in 0..PROJECTIONS {
             let at = self.pos[p][q] as usize;
@@ -312,14 +313,14 @@ struct Node {
     left: u32,
     right: u32,
     axis: u32,
-    split: f64,
+    split: Real,
     // The best (smallest) rank in the subtree.
     min_rank: u32,
 }
 
 /// A k-d tree over unit-box coordinates, with the best rank of each subtree.
 struct Tree<'a> {
-    x: &'a [f64],
+    x: &'a [Real],
     d: usize,
     rank: &'a [u32],
     idx: Vec<u32>,
@@ -327,7 +328,7 @@ struct Tree<'a> {
 }
 
 impl<'a> Tree<'a> {
-    fn new(x: &'a [f64], d: usize, rank: &'a [u32]) -> Self {
+    fn new(x: &'a [Real], d: usize, rank: &'a [u32]) -> Self {
         let n = rank.len();
         let mut t = Tree {
             x,
@@ -343,7 +344,7 @@ impl<'a> Tree<'a> {
     }
 
     #[inline]
-    fn point(&self, i: u32) -> &[f64] {
+    fn point(&self, i: u32) -> &[Real] {
         let i = i as usize;
         &self.x[i * self.d..(i + 1) * self.d]
     }
@@ -370,7 +371,7 @@ impl<'a> Tree<'a> {
         // Split the widest dimension at its median: clustered sets stay balanced.
         let (mut axis, mut widest) = (0, -1.0);
         for j in 0..self.d {
-            let (mut a, mut b) = (f64::INFINITY, f64::NEG_INFINITY);
+            let (mut a, mut b) = (Real::INFINITY, Real::NEG_INFINITY);
             for &i in &self.idx[lo..hi] {
                 let v = self.x[i as usize * self.d + j];
                 a = a.min(v);
@@ -395,8 +396,8 @@ impl<'a> Tree<'a> {
 
     /// The nearest particle to `q` other than `me` with rank below `limit`
     /// and, if `distinct`, at a distance > 0: (index, squared distance).
-    fn nearest(&self, q: &[f64], me: u32, limit: u32, distinct: bool) -> Option<(u32, f64)> {
-        let mut best = (NONE, f64::INFINITY);
+    fn nearest(&self, q: &[Real], me: u32, limit: u32, distinct: bool) -> Option<(u32, Real)> {
+        let mut best = (NONE, Real::INFINITY);
         if !self.nodes.is_empty() {
             self.search(0, q, me, limit, distinct, &mut best);
         }
@@ -406,11 +407,11 @@ impl<'a> Tree<'a> {
     fn search(
         &self,
         id: u32,
-        q: &[f64],
+        q: &[Real],
         me: u32,
         limit: u32,
         distinct: bool,
-        best: &mut (u32, f64),
+        best: &mut (u32, Real),
     ) {
         let node = &self.nodes[id as usize];
         if node.min_rank >= limit {
@@ -445,14 +446,14 @@ impl<'a> Tree<'a> {
 /// best) and the edge's length, by the exact `tree` or the `projected`
 /// search; `None` when `stop` said true.
 fn nearest_better(
-    x: &[f64],
+    x: &[Real],
     d: usize,
     order: &[u32],
     rank: &[u32],
     tree: Option<&Tree<'_>>,
     mut projected: Option<&mut Projected<'_>>,
     stop: &mut dyn FnMut() -> bool,
-) -> Option<(Vec<u32>, Vec<f64>)> {
+) -> Option<(Vec<u32>, Vec<Real>)> {
     let n = order.len();
     let point = |i: usize| &x[i * d..(i + 1) * d];
     let mut parent = vec![NONE; n];
@@ -493,23 +494,23 @@ fn nearest_better(
             }
         }
         parent[i as usize] = j;
-        length[i as usize] = libm::sqrt(d2);
+        length[i as usize] = real::sqrt(d2);
     }
     Some((parent, length))
 }
 
 /// |a − b| without overflow in the squares (halved first, so that a
-/// difference across ±f64::MAX bounds stays finite until the last product).
-fn distance(a: &[f64], b: &[f64]) -> f64 {
+/// difference across ±Real::MAX bounds stays finite until the last product).
+fn distance(a: &[Real], b: &[Real]) -> Real {
     let big = a
         .iter()
         .zip(b)
-        .map(|(x, y)| libm::fabs(x / 2.0 - y / 2.0))
-        .fold(0.0, f64::max);
+        .map(|(x, y)| real::fabs(x / 2.0 - y / 2.0))
+        .fold(0.0, Real::max);
     if big == 0.0 {
         return 0.0;
     }
-    let sum: f64 = a
+    let sum: Real = a
         .iter()
         .zip(b)
         .map(|(x, y)| {
@@ -517,14 +518,14 @@ fn distance(a: &[f64], b: &[f64]) -> f64 {
             q * q
         })
         .sum();
-    2.0 * big * libm::sqrt(sum)
+    2.0 * big * real::sqrt(sum)
 }
 
 /// The squared distance if it is below `bound`, else `None`, summed in
 /// blocks so that a far point is given up early. Below the bound it is
 /// exactly [`dist2`]'s sum (the same additions in the same order).
 #[inline]
-fn dist2_below(a: &[f64], b: &[f64], bound: f64) -> Option<f64> {
+fn dist2_below(a: &[Real], b: &[Real], bound: Real) -> Option<Real> {
     let mut sum = 0.0;
     for (x, y) in a.chunks(8).zip(b.chunks(8)) {
         for (u, v) in x.iter().zip(y) {
@@ -538,7 +539,7 @@ fn dist2_below(a: &[f64], b: &[f64], bound: f64) -> Option<f64> {
 }
 
 #[inline]
-fn dist2(a: &[f64], b: &[f64]) -> f64 {
+fn dist2(a: &[Real], b: &[Real]) -> Real {
     a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
 }
 
@@ -547,7 +548,7 @@ impl Rlpf {
     /// clustering of the particles ([`crate::modes`]). `min_reward` drops
     /// worse modes; `radius` (parameter units) merges a mode into a better
     /// one closer than it. O(n log n) for the usual sets.
-    pub fn modes(&self, min_reward: Option<MinReward>, radius: Option<f64>) -> Result<Vec<Mode>> {
+    pub fn modes(&self, min_reward: Option<MinReward>, radius: Option<Real>) -> Result<Vec<Mode>> {
         self.modes_until(min_reward, radius, &mut || false)
             .map(|m| m.unwrap_or_default())
     }
@@ -558,7 +559,7 @@ impl Rlpf {
     pub fn modes_until(
         &self,
         min_reward: Option<MinReward>,
-        radius: Option<f64>,
+        radius: Option<Real>,
         stop: &mut dyn FnMut() -> bool,
     ) -> Result<Option<Vec<Mode>>> {
         let search = if self.dim() <= EXACT_DIM || self.len() < EXACT_LEN {
@@ -573,7 +574,7 @@ impl Rlpf {
         // The RMS distance, scaled by each basin's farthest member so that
         // boxes wider than 1e154 do not overflow the squares.
         let mut count = vec![0usize; n];
-        let mut far = vec![0.0f64; n];
+        let mut far = vec![0.0 as Real; n];
         let members = || {
             basin
                 .iter()
@@ -599,7 +600,7 @@ impl Rlpf {
                         theta: self.theta(m).to_vec(),
                         reward: self.reward(m),
                         count: count[m],
-                        spread: far[m] * libm::sqrt(sum_sq[m] / count[m] as f64),
+                        spread: far[m] * real::sqrt(sum_sq[m] / count[m] as Real),
                         index: m,
                     }
                 })
@@ -613,7 +614,7 @@ impl Rlpf {
     fn basins(
         &self,
         min_reward: Option<MinReward>,
-        radius: Option<f64>,
+        radius: Option<Real>,
     ) -> Result<(Vec<u32>, Vec<u32>)> {
         self.basins_with(min_reward, radius, Search::Exact, &mut || false)
             .map(|b| b.unwrap_or_default())
@@ -624,7 +625,7 @@ impl Rlpf {
     fn basins_with(
         &self,
         min_reward: Option<MinReward>,
-        radius: Option<f64>,
+        radius: Option<Real>,
         search: Search,
         stop: &mut dyn FnMut() -> bool,
     ) -> Result<Option<(Vec<u32>, Vec<u32>)>> {
@@ -670,10 +671,10 @@ impl Rlpf {
         ) else {
             return Ok(None);
         };
-        let total: f64 = length.iter().sum();
-        let mean = if n > 1 { total / (n - 1) as f64 } else { 0.0 };
+        let total: Real = length.iter().sum();
+        let mean = if n > 1 { total / (n - 1) as Real } else { 0.0 };
 
-        let mut closest_child = vec![f64::INFINITY; n];
+        let mut closest_child = vec![Real::INFINITY; n];
         if search == Search::Projected {
             for (j, &p) in parent.iter().enumerate() {
                 if p != NONE && length[j] > 0.0 {
@@ -698,7 +699,7 @@ impl Rlpf {
                         (_, Some(p)) => p.nearest(i as u32, false, true),
                         _ => None,
                     }
-                    .map_or(f64::INFINITY, |(_, d2)| d2);
+                    .map_or(Real::INFINITY, |(_, d2)| d2);
                     // The approximate search also knows the particles whose
                     // nearest better i is: often i's nearest neighbour.
                     let nn = nn.min(closest_child[i] * closest_child[i]);
@@ -737,10 +738,10 @@ impl Rlpf {
     }
 
     /// The lowest reward of a mode, in the maximised sense.
-    fn mode_threshold(&self, min_reward: Option<MinReward>) -> Result<f64> {
+    fn mode_threshold(&self, min_reward: Option<MinReward>) -> Result<Real> {
         let sign = if self.config().maximizes() { 1.0 } else { -1.0 };
         match min_reward {
-            None => Ok(f64::NEG_INFINITY),
+            None => Ok(Real::NEG_INFINITY),
             Some(MinReward::Absolute(r)) if r.is_finite() => Ok(sign * r),
             Some(MinReward::Absolute(r)) => Err(Error::InvalidOption {
                 name: "min_reward",
@@ -753,8 +754,8 @@ impl Rlpf {
                     .rewards()
                     .iter()
                     .copied()
-                    .fold(f64::NEG_INFINITY, f64::max);
-                Ok(best - (1.0 - f) * libm::fabs(best))
+                    .fold(Real::NEG_INFINITY, Real::max);
+                Ok(best - (1.0 - f) * real::fabs(best))
             }
             Some(MinReward::Fraction(f)) => Err(Error::InvalidOption {
                 name: "min_reward",
@@ -767,7 +768,7 @@ impl Rlpf {
 
 /// The particles best first (rewards in the maximised sense; ties go to the
 /// earlier particle), and each particle's rank in that order.
-fn by_reward(rewards: &[f64]) -> (Vec<u32>, Vec<u32>) {
+fn by_reward(rewards: &[Real]) -> (Vec<u32>, Vec<u32>) {
     let n = rewards.len();
     let mut order: Vec<u32> = (0..n as u32).collect();
     order.sort_by(|&a, &b| {
@@ -788,13 +789,13 @@ mod tests {
     use crate::rlpf::Config;
 
     fn brute_nearest(
-        x: &[f64],
+        x: &[Real],
         d: usize,
         rank: &[u32],
         me: usize,
         limit: u32,
         distinct: bool,
-    ) -> Option<f64> {
+    ) -> Option<Real> {
         (0..rank.len())
             .filter(|&j| j != me && rank[j] < limit)
             .map(|j| dist2(&x[me * d..(me + 1) * d], &x[j * d..(j + 1) * d]))
@@ -811,7 +812,7 @@ mod tests {
             s = s
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
+            (s >> 11) as Real / (1u64 << 53) as Real
         };
         for i in 0..700 {
             let c = if i % 3 == 0 { 0.2 } else { 0.7 };
@@ -861,19 +862,19 @@ mod tests {
     /// A run in `d` dimensions on four peaks, with many exploration particles.
     fn high_dim_run(d: usize, n: usize, seed: u64) -> Rlpf {
         let peaks = [0.25, -0.5, 0.6, -0.1];
-        let f = |t: &[f64]| {
+        let f = |t: &[Real]| {
             peaks
                 .iter()
                 .enumerate()
                 .map(|(k, &c)| {
-                    let s: f64 = t
+                    let s: Real = t
                         .iter()
                         .enumerate()
                         .map(|(j, &x)| (x - if j % 4 == k { c } else { -c / 2.0 }).powi(2))
                         .sum();
-                    -s - k as f64 * 0.1
+                    -s - k as Real * 0.1
                 })
-                .fold(f64::NEG_INFINITY, f64::max)
+                .fold(Real::NEG_INFINITY, Real::max)
         };
         let cfg = Config::new(&vec![(-1.0, 1.0); d])
             .unwrap()
@@ -912,7 +913,7 @@ mod tests {
                 same += usize::from(la[i] == le[i]);
                 ratio += if le[i] > 0.0 { la[i] / le[i] } else { 1.0 };
             }
-            let (same, ratio) = (same as f64 / (n - 1) as f64, ratio / (n - 1) as f64);
+            let (same, ratio) = (same as Real / (n - 1) as Real, ratio / (n - 1) as Real);
             assert!(
                 same > 0.55 && ratio < 1.1,
                 "d = {d}: {same} exact, mean ratio {ratio}"
@@ -933,7 +934,7 @@ mod tests {
                 .zip(&approx.1)
                 .filter(|(a, b)| a == b)
                 .count();
-            let agree = agree as f64 / n as f64;
+            let agree = agree as Real / n as Real;
             std::eprintln!(
                 "d = {d}: edges {same:.3} exact, mean ratio {ratio:.4}, basins {agree:.4}"
             );
@@ -941,7 +942,7 @@ mod tests {
         }
     }
 
-    fn unit(opt: &Rlpf) -> Vec<f64> {
+    fn unit(opt: &Rlpf) -> Vec<Real> {
         let b = opt.config().bounds();
         (0..opt.len())
             .flat_map(|i| {
@@ -1010,10 +1011,10 @@ mod tests {
         assert!(opt.modes(Some(MinReward::Fraction(0.0)), None).is_err());
         assert!(opt.modes(Some(MinReward::Fraction(1.5)), None).is_err());
         assert!(opt
-            .modes(Some(MinReward::Absolute(f64::NAN)), None)
+            .modes(Some(MinReward::Absolute(Real::NAN)), None)
             .is_err());
         assert!(opt.modes(None, Some(-1.0)).is_err());
-        assert!(opt.modes(None, Some(f64::INFINITY)).is_err());
+        assert!(opt.modes(None, Some(Real::INFINITY)).is_err());
         assert_eq!(opt.modes(None, None).unwrap(), Vec::new());
     }
 

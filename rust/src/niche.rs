@@ -23,6 +23,7 @@
 //! of the shift transform, only the transformed part is divided; resampling
 //! gives the copies the mean weight unshared, and keeps their cells' counts.
 
+use crate::real::Real;
 use alloc::vec;
 use alloc::vec::Vec;
 
@@ -64,7 +65,7 @@ pub(crate) struct Niches {
 impl Niches {
     /// The key of θ's cell: FNV-1a over the cell coordinates floor((θ_j − low_j)/width_j).
     /// θ lies inside the bounds, so the quotients are >= 0 and truncation is floor.
-    pub(crate) fn key(theta: &[f64], low: &[f64], width: &[f64]) -> u64 {
+    pub(crate) fn key(theta: &[Real], low: &[Real], width: &[Real]) -> u64 {
         let cells = theta
             .iter()
             .zip(low)

@@ -16,6 +16,7 @@
 //! assert_eq!(noise.scale(0, 13, 10), 0.5); // two decays later
 //! ```
 
+use crate::real::{self, Real};
 use alloc::vec::Vec;
 use rand::{Rng, RngExt};
 use rand_distr::StandardNormal;
@@ -54,17 +55,17 @@ const RESAMPLE_TRIES: usize = 16;
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Noise {
     kind: NoiseKind,
-    eps0: Vec<f64>,
-    decay: f64,
+    eps0: Vec<Real>,
+    decay: Real,
     // λ^k for the last k used: successive trials advance k by one or a few,
     // so multiplying up from it replaces a `pow` per ask.
     cached_k: u64,
-    cached_factor: f64,
+    cached_factor: Real,
 }
 
 impl Noise {
     /// Validates ε0 (finite, > 0, one per dimension) and λ in (0, 1].
-    pub fn new(kind: NoiseKind, eps0: Vec<f64>, decay: f64) -> Result<Self> {
+    pub fn new(kind: NoiseKind, eps0: Vec<Real>, decay: Real) -> Result<Self> {
         for &e in &eps0 {
             if !(e.is_finite() && e > 0.0) {
                 return Err(Error::InvalidOption {
@@ -96,34 +97,34 @@ impl Noise {
     }
 
     /// ε0 per dimension.
-    pub fn eps0(&self) -> &[f64] {
+    pub fn eps0(&self) -> &[Real] {
         &self.eps0
     }
 
     /// λ.
-    pub fn decay(&self) -> f64 {
+    pub fn decay(&self) -> Real {
         self.decay
     }
 
     /// ε_n in dimension `j` for trial `n` with an initial phase of `l` trials.
-    pub fn scale(&self, j: usize, n: u64, l: u64) -> f64 {
+    pub fn scale(&self, j: usize, n: u64, l: u64) -> Real {
         self.eps0[j] * self.factor(n, l)
     }
 
     /// λ^max(0, n−L−1).
-    fn factor(&self, n: u64, l: u64) -> f64 {
+    fn factor(&self, n: u64, l: u64) -> Real {
         let k = n.saturating_sub(l).saturating_sub(1);
         if self.decay == 1.0 {
             1.0
         } else {
-            libm::pow(self.decay, k as f64)
+            real::pow(self.decay, k as Real)
         }
     }
 
     /// [`Noise::factor`] through the cache: a few multiplications by λ when k
     /// moved forward by at most 8, else `pow`. Deterministic given the state,
     /// which holds the cache.
-    fn advance(&mut self, n: u64, l: u64) -> f64 {
+    fn advance(&mut self, n: u64, l: u64) -> Real {
         let k = n.saturating_sub(l).saturating_sub(1);
         if self.decay == 1.0 {
             return 1.0;
@@ -134,7 +135,7 @@ impl Noise {
                 self.cached_k += 1;
             }
         } else {
-            self.cached_factor = libm::pow(self.decay, k as f64);
+            self.cached_factor = real::pow(self.decay, k as Real);
             self.cached_k = k;
         }
         self.cached_factor
@@ -145,17 +146,17 @@ impl Noise {
     pub(crate) fn is_consistent(&self) -> bool {
         let (f, exact) = (
             self.cached_factor,
-            libm::pow(self.decay, self.cached_k as f64),
+            real::pow(self.decay, self.cached_k as Real),
         );
         // λ^k may underflow to 0 after many trials.
         (0.0..=1.0).contains(&f)
-            && (exact < 1e-290 && f < 1e-280 || libm::fabs(f / exact - 1.0) < 1e-6)
+            && (exact < 1e-290 && f < 1e-280 || real::fabs(f / exact - 1.0) < 1e-6)
     }
 
-    fn draw<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
+    fn draw<R: Rng + ?Sized>(&self, rng: &mut R) -> Real {
         match self.kind {
             NoiseKind::Gaussian => rng.sample(StandardNormal),
-            NoiseKind::Uniform => 2.0 * rng.random::<f64>() - 1.0,
+            NoiseKind::Uniform => 2.0 * rng.random::<Real>() - 1.0,
         }
     }
 
@@ -165,11 +166,11 @@ impl Noise {
     pub(crate) fn perturb<R: Rng + ?Sized>(
         &mut self,
         rng: &mut R,
-        parent: &[f64],
-        out: &mut [f64],
+        parent: &[Real],
+        out: &mut [Real],
         n: u64,
         l: u64,
-        local: f64,
+        local: Real,
         bounds: &Bounds,
         boundary: Boundary,
     ) {
@@ -196,9 +197,9 @@ impl Noise {
 }
 
 /// Folds x into [lo, hi] by mirroring at both ends (period 2·(hi − lo)).
-pub(crate) fn reflect(x: f64, lo: f64, hi: f64) -> f64 {
+pub(crate) fn reflect(x: Real, lo: Real, hi: Real) -> Real {
     let w = hi - lo;
-    let y = libm::fmod(x - lo, 2.0 * w);
+    let y = real::fmod(x - lo, 2.0 * w);
     let y = if y < 0.0 { y + 2.0 * w } else { y };
     if y > w {
         lo + (2.0 * w - y)
@@ -216,7 +217,7 @@ mod tests {
     #[test]
     fn validates_eps0_and_decay() {
         assert!(Noise::new(NoiseKind::Gaussian, alloc::vec![0.0], 1.0).is_err());
-        assert!(Noise::new(NoiseKind::Gaussian, alloc::vec![f64::NAN], 1.0).is_err());
+        assert!(Noise::new(NoiseKind::Gaussian, alloc::vec![Real::NAN], 1.0).is_err());
         assert!(Noise::new(NoiseKind::Gaussian, alloc::vec![1.0], 0.0).is_err());
         assert!(Noise::new(NoiseKind::Gaussian, alloc::vec![1.0], 1.5).is_err());
     }

@@ -13,15 +13,16 @@
 //! assert_eq!(s.get(0).reward, 3.0);
 //! ```
 
+use crate::real::Real;
 use alloc::vec::Vec;
 
 /// A view of one particle.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Particle<'a> {
     /// The policy parameters θ_i.
-    pub theta: &'a [f64],
+    pub theta: &'a [Real],
     /// The reward R_i of its trial (internally always maximised).
-    pub reward: f64,
+    pub reward: Real,
 }
 
 /// The particle set, in tell order (or resampling order after a resampling).
@@ -29,8 +30,8 @@ pub struct Particle<'a> {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ParticleSet {
     dim: usize,
-    thetas: Vec<f64>,
-    rewards: Vec<f64>,
+    thetas: Vec<Real>,
+    rewards: Vec<Real>,
 }
 
 impl ParticleSet {
@@ -79,7 +80,7 @@ impl ParticleSet {
 
     /// Line 25: S = S ∪ {p_n}. `theta` must have length d.
     #[inline]
-    pub fn push(&mut self, theta: &[f64], reward: f64) {
+    pub fn push(&mut self, theta: &[Real], reward: Real) {
         debug_assert_eq!(theta.len(), self.dim);
         self.thetas.extend_from_slice(theta);
         self.rewards.push(reward);
@@ -95,17 +96,17 @@ impl ParticleSet {
 
     /// θ_i.
     #[inline]
-    pub fn theta(&self, i: usize) -> &[f64] {
+    pub fn theta(&self, i: usize) -> &[Real] {
         &self.thetas[i * self.dim..(i + 1) * self.dim]
     }
 
     /// All θ, flat (n·d).
-    pub fn thetas(&self) -> &[f64] {
+    pub fn thetas(&self) -> &[Real] {
         &self.thetas
     }
 
     /// All R, in order.
-    pub fn rewards(&self) -> &[f64] {
+    pub fn rewards(&self) -> &[Real] {
         &self.rewards
     }
 

@@ -27,6 +27,7 @@
 //! assert_eq!(parents.iter().filter(|&&i| i == 1).count(), 2); // 4 · 2/4
 //! ```
 
+use crate::real::{self, Real};
 use alloc::vec::Vec;
 use rand::{Rng, RngExt};
 
@@ -55,29 +56,29 @@ impl Resampling {
             return;
         }
         out.reserve(m);
-        let inv_m = 1.0 / m as f64;
+        let inv_m = 1.0 / m as Real;
         match self {
             Resampling::Multinomial => {
                 out.extend((0..m).map(|_| cdf.invert(rng.random())));
             }
             Resampling::Stratified => {
-                out.extend((0..m).map(|j| cdf.invert((j as f64 + rng.random::<f64>()) * inv_m)));
+                out.extend((0..m).map(|j| cdf.invert((j as Real + rng.random::<Real>()) * inv_m)));
             }
             Resampling::Systematic => {
-                let u: f64 = rng.random();
-                out.extend((0..m).map(|j| cdf.invert((j as f64 + u) * inv_m)));
+                let u: Real = rng.random();
+                out.extend((0..m).map(|j| cdf.invert((j as Real + u) * inv_m)));
             }
             Resampling::Residual => {
                 let total = cdf.total();
                 let mut residual = Cdf::with_capacity(cdf.len());
                 let mut assigned = 0;
                 for i in 0..cdf.len() {
-                    let expected = m as f64 * cdf.weight(i) / total;
-                    let whole = (libm::floor(expected) as usize).min(m - assigned);
+                    let expected = m as Real * cdf.weight(i) / total;
+                    let whole = (real::floor(expected) as usize).min(m - assigned);
                     out.extend(core::iter::repeat_n(i, whole));
                     assigned += whole;
                     // max keeps the residual CDF increasing when rounding makes it negative.
-                    residual.push((expected - whole as f64).max(0.0));
+                    residual.push((expected - whole as Real).max(0.0));
                 }
                 if assigned < m {
                     if residual.total() > 0.0 {

@@ -25,6 +25,7 @@
 //! assert_eq!(s.p_explore(500, 10), 0.1);
 //! ```
 
+use crate::real::{self, Real};
 use crate::error::{Error, Result};
 
 /// The exploration probability function P_explore(n).
@@ -32,25 +33,25 @@ use crate::error::{Error, Result};
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Schedule {
     /// P_explore ≡ p (p = 1 is GRS).
-    Constant(f64),
+    Constant(Real),
     /// 1 for the first L trials, then `floor`.
     Initial {
         /// P_explore after the initial phase.
-        floor: f64,
+        floor: Real,
     },
     /// 1 for the first L trials, then linear decay to `floor` over `over` trials.
     Linear {
         /// The final P_explore.
-        floor: f64,
+        floor: Real,
         /// Trials from 1 down to the floor.
         over: u64,
     },
     /// 1 for the first L trials, then `floor + (1 − floor)·rate^(n−L)`.
     Exponential {
         /// The limit of P_explore.
-        floor: f64,
+        floor: Real,
         /// The factor per trial, in (0, 1).
-        rate: f64,
+        rate: Real,
     },
     /// The caller passes P_explore(n) with each ask (a Python callable, say).
     External,
@@ -60,7 +61,7 @@ pub enum Schedule {
 /// minimum" (its Figure 3 exploits only, after 400 random trials); a small
 /// floor keeps the search global forever. On the paper's 1D task 0.1 left as
 /// much spread across runs as random sampling; 0.02 does not (see the README).
-pub const DEFAULT_FLOOR: f64 = 0.02;
+pub const DEFAULT_FLOOR: Real = 0.02;
 
 impl Default for Schedule {
     /// The initial exploration phase, then explore with probability
@@ -73,7 +74,7 @@ impl Default for Schedule {
 }
 
 /// `p` is a probability in [0, 1]; `name` names it in the error.
-pub(crate) fn check_probability(name: &'static str, p: f64) -> Result<()> {
+pub(crate) fn check_probability(name: &'static str, p: Real) -> Result<()> {
     if (0.0..=1.0).contains(&p) {
         Ok(())
     } else {
@@ -118,19 +119,19 @@ impl Schedule {
 
     /// P_explore(n) for trial `n` (1-based) with an initial phase of `l` trials.
     /// `External` has no value of its own; it reports 1.
-    pub fn p_explore(&self, n: u64, l: u64) -> f64 {
+    pub fn p_explore(&self, n: u64, l: u64) -> Real {
         if n <= l && !matches!(self, Schedule::Constant(_)) {
             return 1.0;
         }
-        let k = n.saturating_sub(l) as f64;
+        let k = n.saturating_sub(l) as Real;
         match *self {
             Schedule::Constant(p) => p,
             Schedule::Initial { floor } => floor,
             Schedule::Linear { floor, over } => {
-                let t = (k / over as f64).min(1.0);
+                let t = (k / over as Real).min(1.0);
                 floor + (1.0 - floor) * (1.0 - t)
             }
-            Schedule::Exponential { floor, rate } => floor + (1.0 - floor) * libm::pow(rate, k),
+            Schedule::Exponential { floor, rate } => floor + (1.0 - floor) * real::pow(rate, k),
             Schedule::External => 1.0,
         }
     }
@@ -173,7 +174,7 @@ mod tests {
     #[test]
     fn invalid_values_are_rejected() {
         assert!(Schedule::Constant(1.5).validate().is_err());
-        assert!(Schedule::Initial { floor: f64::NAN }.validate().is_err());
+        assert!(Schedule::Initial { floor: Real::NAN }.validate().is_err());
         assert!(Schedule::Linear {
             floor: 0.1,
             over: 0

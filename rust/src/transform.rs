@@ -39,6 +39,7 @@
 //! assert_eq!(opt.weight(1), 16.0); // (1 + 3)²
 //! ```
 
+use crate::real::{self, Real};
 use crate::error::{Error, Result};
 
 /// Which g to apply to the rewards.
@@ -52,12 +53,12 @@ pub enum Transform {
     /// g(R) = (1 + R − m̃)^p with m̃ ≤ min R; the paper's example is p = 2.
     Power {
         /// The exponent p > 0.
-        p: f64,
+        p: Real,
     },
     /// g(R) = exp(β (R − M̃)); with `relative`, β = beta / (reward spread).
     Exp {
         /// β, or β times the reward spread when `relative`.
-        beta: f64,
+        beta: Real,
         /// Whether β is divided by the observed reward spread.
         relative: bool,
     },
@@ -109,7 +110,7 @@ impl Transform {
 /// outweighs the worst by about e^20. Chosen on the paper's tasks with the
 /// local noise scale: β = 10 gives a few more alternatives on the 2D problem,
 /// β = 20 much less spread across runs on the 1D one (see the README).
-pub const DEFAULT_BETA: f64 = 20.0;
+pub const DEFAULT_BETA: Real = 20.0;
 
 /// Whether β of [`Transform::Exp`] is relative to the reward spread by
 /// default: yes, which makes the default weighting scale-free.
@@ -117,18 +118,18 @@ pub const DEFAULT_RELATIVE_BETA: bool = true;
 
 /// The default exponent p of [`Transform::Power`]: the paper's `(1 + R)²`
 /// (section 6).
-pub const DEFAULT_POWER: f64 = 2.0;
+pub const DEFAULT_POWER: Real = 2.0;
 
 // Exponents above this rebase the exponential's reference (e^64 leaves room
 // for 2^900 particles before the prefix sums could overflow).
-const REBASE_EXP: f64 = 64.0;
+const REBASE_EXP: Real = 64.0;
 // The exponential's exponent is clamped below so no weight underflows to 0.
-const MIN_EXP: f64 = -700.0;
+const MIN_EXP: Real = -700.0;
 // The shift's floor δ as a fraction of the reward spread.
-const SHIFT_FLOOR: f64 = 0.01;
+const SHIFT_FLOOR: Real = 0.01;
 // The shift's weights are scaled by 1/4 (normalised weights are unchanged)
-// so that rewards spanning ±f64::MAX still give finite weights.
-const SHIFT_SCALE: f64 = 0.25;
+// so that rewards spanning ±Real::MAX still give finite weights.
+const SHIFT_SCALE: Real = 0.25;
 
 /// The transform with the reward statistics and references its weights
 /// depend on: everything needed to turn an (effective) reward into the value
@@ -138,14 +139,14 @@ const SHIFT_SCALE: f64 = 0.25;
 pub(crate) struct Weighting {
     pub(crate) transform: Transform,
     // Min and max of the rewards in the set (meaningless while `count == 0`).
-    min: f64,
-    max: f64,
+    min: Real,
+    max: Real,
     count: usize,
     // r₀ (shift), m̃ (power) or M̃ (exp).
-    reference: f64,
+    reference: Real,
     // β in use (exp); the spread it was derived from (relative exp).
-    beta: f64,
-    spread_ref: f64,
+    beta: Real,
+    spread_ref: Real,
 }
 
 impl Weighting {
@@ -161,13 +162,13 @@ impl Weighting {
         }
     }
 
-    fn spread(&self) -> f64 {
+    fn spread(&self) -> Real {
         self.max - self.min
     }
 
     /// Records reward `r`; returns true when the references changed, so every
     /// stored value must be recomputed (a rebuild).
-    pub(crate) fn observe(&mut self, r: f64) -> bool {
+    pub(crate) fn observe(&mut self, r: Real) -> bool {
         if self.count == 0 {
             self.min = r;
             self.max = r;
@@ -195,7 +196,7 @@ impl Weighting {
     }
 
     /// Forgets the statistics, then observes `rewards` (after resampling).
-    pub(crate) fn reset<I: IntoIterator<Item = f64>>(&mut self, rewards: I) {
+    pub(crate) fn reset<I: IntoIterator<Item = Real>>(&mut self, rewards: I) {
         self.count = 0;
         for r in rewards {
             self.observe(r);
@@ -225,7 +226,7 @@ impl Weighting {
                 self.beta = if !relative {
                     beta
                 } else if spread > 0.0 {
-                    // An infinite spread (rewards near ±f64::MAX) gives β = 0: uniform.
+                    // An infinite spread (rewards near ±Real::MAX) gives β = 0: uniform.
                     beta / spread
                 } else {
                     0.0
@@ -237,23 +238,23 @@ impl Weighting {
 
     /// The value stored in the CDF for reward `r` (not for `External`).
     #[inline]
-    pub(crate) fn stored(&self, r: f64) -> f64 {
+    pub(crate) fn stored(&self, r: Real) -> Real {
         match self.transform {
             Transform::Identity | Transform::External => r,
             Transform::Shift => SHIFT_SCALE * r - SHIFT_SCALE * self.reference,
-            Transform::Power { p } => libm::pow(1.0 + (r - self.reference), p),
-            // f64::max maps a NaN exponent (0·∞) to the clamp as well.
-            Transform::Exp { .. } => libm::exp((self.beta * (r - self.reference)).max(MIN_EXP)),
+            Transform::Power { p } => real::pow(1.0 + (r - self.reference), p),
+            // Real::max maps a NaN exponent (0·∞) to the clamp as well.
+            Transform::Exp { .. } => real::exp((self.beta * (r - self.reference)).max(MIN_EXP)),
         }
     }
 
     /// The CDF offset c (non-zero only for the shift).
-    pub(crate) fn offset(&self) -> f64 {
+    pub(crate) fn offset(&self) -> Real {
         match self.transform {
             Transform::Shift if self.count > 0 => {
                 let spread = SHIFT_SCALE * self.max - SHIFT_SCALE * self.min;
-                let ulps = 2.0 * f64::EPSILON * self.max.abs().max(self.min.abs());
-                let delta = (SHIFT_FLOOR * spread).max(ulps).max(f64::MIN_POSITIVE);
+                let ulps = 2.0 * Real::EPSILON * self.max.abs().max(self.min.abs());
+                let delta = (SHIFT_FLOOR * spread).max(ulps).max(Real::MIN_POSITIVE);
                 SHIFT_SCALE * self.reference - SHIFT_SCALE * self.min + delta
             }
             _ => 0.0,
@@ -261,18 +262,18 @@ impl Weighting {
     }
 
     /// The weight g(r) under the current references.
-    pub(crate) fn weight(&self, r: f64) -> f64 {
+    pub(crate) fn weight(&self, r: Real) -> Real {
         self.stored(r) + self.offset()
     }
 
     /// The reward whose weight is `w`: the inverse of g, used to give the
     /// copies of a resampling their mean weight. `None` for `External`.
-    pub(crate) fn inverse(&self, w: f64) -> Option<f64> {
+    pub(crate) fn inverse(&self, w: Real) -> Option<Real> {
         let r = match self.transform {
             Transform::Identity => w,
             Transform::Shift => (w - self.offset()) / SHIFT_SCALE + self.reference,
-            Transform::Power { p } => libm::pow(w, 1.0 / p) - 1.0 + self.reference,
-            Transform::Exp { .. } if self.beta > 0.0 => self.reference + libm::log(w) / self.beta,
+            Transform::Power { p } => real::pow(w, 1.0 / p) - 1.0 + self.reference,
+            Transform::Exp { .. } if self.beta > 0.0 => self.reference + real::log(w) / self.beta,
             // β = 0: every weight is 1 and any reward in range has it.
             Transform::Exp { .. } => self.max,
             Transform::External => return None,
@@ -290,7 +291,7 @@ impl Weighting {
     /// Whether `r` lies within the observed [min, max]: true of every reward
     /// the weights were computed from; used after decoding.
     #[cfg(feature = "serde")]
-    pub(crate) fn covers(&self, r: f64) -> bool {
+    pub(crate) fn covers(&self, r: Real) -> bool {
         self.count > 0 && self.min <= r && r <= self.max
     }
 
@@ -315,7 +316,7 @@ impl Weighting {
     /// satisfies the relation its last rebase and every later non-stale
     /// observation keep (no rebuild is due).
     #[cfg(feature = "serde")]
-    pub(crate) fn is_reachable(&self, weighted: &[f64], told: u64) -> bool {
+    pub(crate) fn is_reachable(&self, weighted: &[Real], told: u64) -> bool {
         let fresh = Weighting::new(self.transform);
         if self.transform == Transform::External {
             // The caller's weights: only the count is used, and the
@@ -330,8 +331,8 @@ impl Weighting {
         if self.count == 0 {
             return *self == fresh;
         }
-        let min = weighted.iter().copied().fold(f64::INFINITY, f64::min);
-        let max = weighted.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let min = weighted.iter().copied().fold(Real::INFINITY, Real::min);
+        let max = weighted.iter().copied().fold(Real::NEG_INFINITY, Real::max);
         if !(self.min == min && self.max == max) {
             return false;
         }
@@ -380,12 +381,12 @@ impl Weighting {
 
     /// The count and the reference, for tests that forge a checkpoint.
     #[cfg(all(test, feature = "serde"))]
-    pub(crate) fn count_and_reference_mut(&mut self) -> (&mut usize, &mut f64) {
+    pub(crate) fn count_and_reference_mut(&mut self) -> (&mut usize, &mut Real) {
         (&mut self.count, &mut self.reference)
     }
 
     /// Checks that reward `r` (of particle `index`) gets a weight that is finite and > 0.
-    pub(crate) fn check(&self, index: Option<usize>, r: f64) -> Result<()> {
+    pub(crate) fn check(&self, index: Option<usize>, r: Real) -> Result<()> {
         let w = self.weight(r);
         if w.is_finite() && w > 0.0 {
             Ok(())
@@ -413,7 +414,7 @@ impl Weighting {
 mod tests {
     use super::*;
 
-    fn weights(t: Transform, rewards: &[f64]) -> alloc::vec::Vec<f64> {
+    fn weights(t: Transform, rewards: &[Real]) -> alloc::vec::Vec<Real> {
         let mut w = Weighting::new(t);
         for &r in rewards {
             w.observe(r);
@@ -454,7 +455,7 @@ mod tests {
         // β = 5 / spread, the spread taken at the last rebuild (within a factor 2).
         let ratio = a[0] / a[2];
         assert!(
-            ratio >= libm::exp(-10.0) - 1e-15 && ratio <= libm::exp(-5.0) + 1e-15,
+            ratio >= real::exp(-10.0) - 1e-15 && ratio <= real::exp(-5.0) + 1e-15,
             "{ratio}"
         );
     }
@@ -473,7 +474,7 @@ mod tests {
 
     #[test]
     fn huge_and_tiny_rewards_stay_positive_and_finite() {
-        let rewards = [1e300, -1e300, 5e-324, 0.0, f64::MAX, -f64::MAX];
+        let rewards = [1e300, -1e300, 5e-324, 0.0, Real::MAX, -Real::MAX];
         for t in [
             Transform::Shift,
             Transform::default(),

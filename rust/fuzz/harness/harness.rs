@@ -7,7 +7,7 @@
 // call that changed the state, or a panic inside rlpf itself.
 
 #[allow(unused_imports)]
-use rlpf::{Boundary, Config, Error, NoiseKind, Resampling, Rlpf, Schedule, Transform, Variant};
+use rlpf::{Boundary, Config, Error, NoiseKind, Real, Resampling, Rlpf, Schedule, Transform, Variant};
 
 /// Whether to print each step (set `RLPF_FUZZ_TRACE` to debug a failing input).
 fn tracing() -> bool {
@@ -29,16 +29,16 @@ pub struct Input<'a> {
     pos: usize,
 }
 
-// Values that break floating-point code, favoured by `Input::f64`.
-const EDGES: [f64; 22] = [
-    f64::NAN,
-    f64::INFINITY,
-    f64::NEG_INFINITY,
+// Values that break floating-point code, favoured by `Input::real`.
+const EDGES: [Real; 22] = [
+    Real::NAN,
+    Real::INFINITY,
+    Real::NEG_INFINITY,
     0.0,
     -0.0,
     5e-324,
     -5e-324,
-    f64::MIN_POSITIVE,
+    Real::MIN_POSITIVE,
     1e-300,
     -1e-300,
     1e-9,
@@ -49,9 +49,9 @@ const EDGES: [f64; 22] = [
     -1e300,
     1e308,
     -1e308,
-    f64::MAX,
-    f64::MIN,
-    f64::EPSILON,
+    Real::MAX,
+    Real::MIN,
+    Real::EPSILON,
     0.5,
 ];
 
@@ -93,35 +93,35 @@ impl<'a> Input<'a> {
     }
 
     /// A fraction in [0, 1).
-    pub fn unit(&mut self) -> f64 {
-        self.u16() as f64 / 65536.0
+    pub fn unit(&mut self) -> Real {
+        self.u16() as Real / 65536.0
     }
 
-    /// Any f64, edge values favoured: NaN, ±inf, ±0, subnormals, ±1e308, ...
-    pub fn f64(&mut self) -> f64 {
+    /// Any float, edge values favoured: NaN, ±inf, ±0, subnormals, ±1e308, ...
+    pub fn real(&mut self) -> Real {
         match self.u8() as usize {
             b if b < EDGES.len() => EDGES[b],
-            b if b < 64 => f64::from_bits(self.u64()),
-            b if b < 80 => -self.unit() * 10f64.powi(self.below(40) as i32 - 20),
-            _ => (self.u16() as i16) as f64 / 64.0,
+            b if b < 64 => Real::from_bits(self.u64()),
+            b if b < 80 => -self.unit() * (10 as Real).powi(self.below(40) as i32 - 20),
+            _ => (self.u16() as i16) as Real / 64.0,
         }
     }
 
     /// A probability, sometimes not one.
-    pub fn probability(&mut self) -> f64 {
+    pub fn probability(&mut self) -> Real {
         if self.below(8) == 0 {
-            self.f64()
+            self.real()
         } else {
             self.unit()
         }
     }
 
-    /// A reward: any f64, or an ordinary value.
-    pub fn reward(&mut self) -> f64 {
+    /// A reward: any float, or an ordinary value.
+    pub fn reward(&mut self) -> Real {
         if self.bool() {
-            self.f64()
+            self.real()
         } else {
-            (self.u16() as i16) as f64 / 16.0
+            (self.u16() as i16) as Real / 16.0
         }
     }
 }
@@ -137,11 +137,11 @@ pub fn config(input: &mut Input<'_>) -> Option<Config> {
     let mut bounds = Vec::with_capacity(d);
     for _ in 0..d {
         bounds.push(match shape {
-            0 => (input.f64(), input.f64()),
+            0 => (input.real(), input.real()),
             1 => {
                 // Narrow, wide and far-off boxes: widths 1e-9 to 1e9.
-                let half = 10f64.powi(input.below(19) as i32 - 9);
-                let centre = input.f64();
+                let half = (10 as Real).powi(input.below(19) as i32 - 9);
+                let centre = input.real();
                 let centre = if centre.is_finite() && centre.abs() < 1e300 {
                     centre
                 } else {
@@ -190,25 +190,25 @@ pub fn config(input: &mut Input<'_>) -> Option<Config> {
         cfg = cfg.noise(NoiseKind::Uniform);
     }
     match input.below(4) {
-        0 => cfg = cfg.eps0(input.f64()),
+        0 => cfg = cfg.eps0(input.real()),
         1 => {
             let n = if input.below(8) == 0 { d + 1 } else { d };
-            let eps: Vec<f64> = (0..n).map(|_| input.f64().abs()).collect();
+            let eps: Vec<Real> = (0..n).map(|_| input.real().abs()).collect();
             cfg = cfg.eps0_per_dim(&eps);
         }
         _ => {}
     }
     match input.below(3) {
-        0 => cfg = cfg.decay(input.f64()),
+        0 => cfg = cfg.decay(input.real()),
         1 => cfg = cfg.decay(0.9 + 0.1 * input.unit()),
         _ => {}
     }
     cfg = cfg.transform(match input.below(7) {
         0 => Transform::Identity,
         1 => Transform::Shift,
-        2 => Transform::Power { p: input.f64() },
+        2 => Transform::Power { p: input.real() },
         3 => Transform::Exp {
-            beta: input.f64(),
+            beta: input.real(),
             relative: input.bool(),
         },
         4 => Transform::Exp {
@@ -248,11 +248,11 @@ pub fn config(input: &mut Input<'_>) -> Option<Config> {
 pub struct Model {
     pub told: u64,
     pub trials: u64,
-    pub best: Option<(Vec<f64>, f64)>,
+    pub best: Option<(Vec<Real>, Real)>,
 }
 
 impl Model {
-    fn accept(&mut self, thetas: &[f64], rewards: &[f64], maximize: bool) {
+    fn accept(&mut self, thetas: &[Real], rewards: &[Real], maximize: bool) {
         let d = if rewards.is_empty() {
             1
         } else {
@@ -316,7 +316,7 @@ pub fn check(opt: &Rlpf, model: Option<&Model>) {
     if n > 0 {
         assert!(opt.cdf().total() > 0.0, "CDF total {}", opt.cdf().total());
         let ess = opt.cdf().ess();
-        assert!(ess >= 1.0 && ess <= n as f64, "ESS {ess} of {n}");
+        assert!(ess >= 1.0 && ess <= n as Real, "ESS {ess} of {n}");
     }
     match opt.best() {
         Some((theta, r)) => {
@@ -349,7 +349,7 @@ fn check_modes(opt: &Rlpf) {
     let options = [
         (None, None),
         (Some(rlpf::MinReward::Fraction(0.5)), Some(1e-9)),
-        (Some(rlpf::MinReward::Absolute(f64::MIN)), Some(1e300)),
+        (Some(rlpf::MinReward::Absolute(Real::MIN)), Some(1e300)),
     ];
     for (min_reward, radius) in options {
         let modes = opt
@@ -385,7 +385,7 @@ fn check_modes(opt: &Rlpf) {
     }
 }
 
-fn check_asks(opt: &Rlpf, thetas: &[f64]) {
+fn check_asks(opt: &Rlpf, thetas: &[Real]) {
     let bounds = opt.config().bounds();
     for row in thetas.chunks_exact(opt.dim()) {
         assert!(bounds.contains(row), "ask outside the bounds: {row:?}");
@@ -404,7 +404,7 @@ fn unchanged(opt: &Rlpf, before: &Rlpf, e: &Error) {
 }
 
 /// θ rows to tell: the last asks, points inside, corners, or anything.
-fn thetas_to_tell(input: &mut Input<'_>, opt: &Rlpf, asked: &[f64], m: usize) -> Vec<f64> {
+fn thetas_to_tell(input: &mut Input<'_>, opt: &Rlpf, asked: &[Real], m: usize) -> Vec<Real> {
     let (d, b) = (opt.dim(), opt.config().bounds());
     let mut out = Vec::with_capacity(m * d);
     for i in 0..m {
@@ -419,19 +419,19 @@ fn thetas_to_tell(input: &mut Input<'_>, opt: &Rlpf, asked: &[f64], m: usize) ->
                     b.high()[j]
                 }
             })),
-            5 => out.extend((0..d).map(|_| input.f64())),
+            5 => out.extend((0..d).map(|_| input.real())),
             _ => out.extend((0..d).map(|j| b.low()[j] + input.unit() * b.width(j))),
         }
     }
     if m > 0 && input.below(8) == 0 {
         // One component replaced by anything (outside, NaN, inf, ...).
         let k = input.u16() as usize % out.len();
-        out[k] = input.f64();
+        out[k] = input.real();
     }
     out
 }
 
-fn valid_input(opt: &Rlpf, thetas: &[f64], rewards: &[f64]) -> bool {
+fn valid_input(opt: &Rlpf, thetas: &[Real], rewards: &[Real]) -> bool {
     let d = opt.dim();
     thetas.len() == rewards.len() * d
         && rewards.iter().all(|r| r.is_finite())
@@ -445,8 +445,8 @@ fn after_tell(
     opt: &Rlpf,
     before: &Rlpf,
     model: &mut Model,
-    thetas: &[f64],
-    rewards: &[f64],
+    thetas: &[Real],
+    rewards: &[Real],
     result: rlpf::Result<()>,
 ) {
     let valid = valid_input(opt, thetas, rewards);
@@ -499,7 +499,7 @@ pub fn run_ops(data: &[u8]) {
     assert_eq!(opt.config().maximizes(), maximize);
     let d = opt.dim();
     let mut model = Model::default();
-    let mut asked: Vec<f64> = Vec::new();
+    let mut asked: Vec<Real> = Vec::new();
     let mut steps = 0;
     while !input.is_empty() && steps < 200 {
         steps += 1;
@@ -534,7 +534,7 @@ pub fn run_ops(data: &[u8]) {
                     opt.ask_batch_into(&mut thetas, m)
                 } else {
                     let k = if input.below(8) == 0 { m + 1 } else { m };
-                    let p: Vec<f64> = (0..k).map(|_| input.probability()).collect();
+                    let p: Vec<Real> = (0..k).map(|_| input.probability()).collect();
                     opt.ask_batch_into_with(&mut thetas, &p)
                 };
                 match result {
@@ -556,7 +556,7 @@ pub fn run_ops(data: &[u8]) {
             6..=7 => {
                 let m = (asked.len() / d).max(input.below(5));
                 let thetas = thetas_to_tell(&mut input, &opt, &asked, m);
-                let rewards: Vec<f64> = (0..m).map(|_| input.reward()).collect();
+                let rewards: Vec<Real> = (0..m).map(|_| input.reward()).collect();
                 let result = opt.tell_batch(&thetas, &rewards);
                 trace!("  tell_batch {thetas:?} {rewards:?}: {result:?}");
                 after_tell(&opt, &before, &mut model, &thetas, &rewards, result);
@@ -564,11 +564,11 @@ pub fn run_ops(data: &[u8]) {
             8 => {
                 let m = input.below(4);
                 let thetas = thetas_to_tell(&mut input, &opt, &asked, m);
-                let rewards: Vec<f64> = (0..m).map(|_| input.reward()).collect();
-                let weights: Vec<f64> = (0..m)
+                let rewards: Vec<Real> = (0..m).map(|_| input.reward()).collect();
+                let weights: Vec<Real> = (0..m)
                     .map(|_| {
                         if input.bool() {
-                            input.f64()
+                            input.real()
                         } else {
                             1.0 + input.unit()
                         }
@@ -584,7 +584,7 @@ pub fn run_ops(data: &[u8]) {
             9 => {
                 let m = input.below(4);
                 let thetas = thetas_to_tell(&mut input, &opt, &asked, m);
-                let rewards: Vec<f64> = (0..m).map(|_| input.reward()).collect();
+                let rewards: Vec<Real> = (0..m).map(|_| input.reward()).collect();
                 let valid = valid_input(&opt, &thetas, &rewards);
                 assert_eq!(opt.check_tell(&thetas, &rewards).is_ok(), valid);
                 assert!(opt == before, "check_tell changed the state");
@@ -708,7 +708,7 @@ pub fn restore(bytes: &[u8], input: &mut Input<'_>) {
     let external = opt.config().transform_kind() == Transform::External;
     for _ in 0..8 {
         let mut thetas = vec![0.0; 3 * d];
-        let p: Vec<f64> = (0..3).map(|_| input.unit()).collect();
+        let p: Vec<Real> = (0..3).map(|_| input.unit()).collect();
         let asked = if input.bool() {
             opt.ask_batch_into_with(&mut thetas, &p)
         } else {
@@ -722,7 +722,7 @@ pub fn restore(bytes: &[u8], input: &mut Input<'_>) {
         }
         asked.unwrap_or_else(|e| panic!("a restored state cannot ask: {e}"));
         check_asks(&opt, &thetas);
-        let rewards: Vec<f64> = (0..3).map(|_| input.reward()).collect();
+        let rewards: Vec<Real> = (0..3).map(|_| input.reward()).collect();
         let before = opt.clone();
         let result = if external {
             opt.tell_weighted(&thetas, &rewards, &[1.0, 2.0, 0.5])

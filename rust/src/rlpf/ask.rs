@@ -1,6 +1,7 @@
 //! Algorithm 1, lines 4–20: the next trial's θ_n, by exploration or by
 //! particle-filter sampling.
 
+use crate::real::Real;
 use alloc::vec::Vec;
 use rand::RngExt;
 
@@ -13,7 +14,7 @@ impl Rlpf {
     /// Lines 4–20 for the next trial: writes θ_n into `theta` (length d).
     /// No allocation. Errors only on a wrong length, or with the
     /// `External` schedule, which needs [`Rlpf::ask_into_with`].
-    pub fn ask_into(&mut self, theta: &mut [f64]) -> Result<()> {
+    pub fn ask_into(&mut self, theta: &mut [Real]) -> Result<()> {
         self.builtin_schedule("ask_into_with")?;
         check_len("theta", theta.len(), self.dim())?;
         check_count("more asks", self.trials, 1)?;
@@ -26,7 +27,7 @@ impl Rlpf {
     }
 
     /// As [`Rlpf::ask_into`], with P_explore(n) given by the caller.
-    pub fn ask_into_with(&mut self, theta: &mut [f64], p_explore: f64) -> Result<()> {
+    pub fn ask_into_with(&mut self, theta: &mut [Real], p_explore: Real) -> Result<()> {
         check_probability("p_explore", p_explore)?;
         check_len("theta", theta.len(), self.dim())?;
         check_count("more asks", self.trials, 1)?;
@@ -38,7 +39,7 @@ impl Rlpf {
     /// counter advances per draw. Under SIR the parents of the exploiting
     /// draws come from the resampling scheme (low variance); under SIS each
     /// is an independent inversion, exactly as `m` single asks.
-    pub fn ask_batch_into(&mut self, thetas: &mut [f64], m: usize) -> Result<()> {
+    pub fn ask_batch_into(&mut self, thetas: &mut [Real], m: usize) -> Result<()> {
         self.builtin_schedule("ask_batch_into_with")?;
         let (l, schedule) = (self.config.initial_length(), self.config.schedule);
         let first = self.trials + 1;
@@ -46,7 +47,7 @@ impl Rlpf {
     }
 
     /// As [`Rlpf::ask_batch_into`], with P_explore of each draw given (length m).
-    pub fn ask_batch_into_with(&mut self, thetas: &mut [f64], p_explore: &[f64]) -> Result<()> {
+    pub fn ask_batch_into_with(&mut self, thetas: &mut [Real], p_explore: &[Real]) -> Result<()> {
         p_explore
             .iter()
             .try_for_each(|&p| check_probability("p_explore", p))?;
@@ -65,7 +66,7 @@ impl Rlpf {
     }
 
     /// One draw of lines 4–20.
-    fn step(&mut self, theta: &mut [f64], p_explore: f64) {
+    fn step(&mut self, theta: &mut [Real], p_explore: Real) {
         self.trials += 1;
         if self.decide(p_explore) {
             self.explore(theta);
@@ -85,20 +86,20 @@ impl Rlpf {
 
     /// Lines 4–5: v ~ U(0,1); explore if v < P_explore(n), or when there is
     /// nothing to exploit.
-    fn decide(&mut self, p_explore: f64) -> bool {
-        let v: f64 = self.rng.random();
+    fn decide(&mut self, p_explore: Real) -> bool {
+        let v: Real = self.rng.random();
         let idle = self.lineages.as_ref().is_some_and(|l| !l.can_exploit());
         self.particles.is_empty() || idle || v < p_explore
     }
 
     /// Line 7: θ_n ~ U(Θ).
-    fn explore(&mut self, theta: &mut [f64]) {
+    fn explore(&mut self, theta: &mut [Real]) {
         self.config.bounds.sample_uniform(&mut self.rng, theta);
     }
 
     /// Lines 18–19: θ_n = θ_k + ε_n, ε_n scaled by the own scale of the tip
     /// of particle k's lineage with the local noise scale.
-    fn exploit(&mut self, theta: &mut [f64], k: usize) {
+    fn exploit(&mut self, theta: &mut [Real], k: usize) {
         let (k, scale) = match &mut self.local {
             Some(local) => {
                 let tip = local.tip(k);
@@ -121,7 +122,7 @@ impl Rlpf {
         }
     }
 
-    fn batch(&mut self, thetas: &mut [f64], m: usize, p: impl Fn(usize) -> f64) -> Result<()> {
+    fn batch(&mut self, thetas: &mut [Real], m: usize, p: impl Fn(usize) -> Real) -> Result<()> {
         let d = self.dim();
         check_len("thetas", thetas.len(), m.saturating_mul(d))?;
         check_count("more asks", self.trials, m)?;

@@ -9,6 +9,7 @@
 //! [`Transform`], [`Boundary`], [`Variant`] and [`Resampling`]. The Python
 //! binding exports the same values and lets the crate decide every default.
 
+use crate::real::Real;
 use alloc::vec::Vec;
 
 use crate::bounds::Bounds;
@@ -25,14 +26,14 @@ use crate::transform::{Transform, DEFAULT_BETA, DEFAULT_POWER, DEFAULT_RELATIVE_
 /// The default L per dimension: the initial exploration phase is 10·d trials.
 pub const DEFAULT_EXPLORE_PER_DIM: u64 = 10;
 /// The default fraction of each dimension's width used for ε0.
-pub const DEFAULT_EPS0_FRACTION: f64 = 0.05;
+pub const DEFAULT_EPS0_FRACTION: Real = 0.05;
 /// The default noise decay λ with the paper's global noise scale.
-pub const DEFAULT_DECAY: f64 = 0.999;
+pub const DEFAULT_DECAY: Real = 0.999;
 /// The default noise decay λ with the local noise scale: none, the local
 /// scale refines each mode by itself.
-pub const DEFAULT_LOCAL_DECAY: f64 = 1.0;
+pub const DEFAULT_LOCAL_DECAY: Real = 1.0;
 /// The default ESS threshold of the SIR variant: resample when ESS < n/2.
-pub const DEFAULT_ESS_THRESHOLD: f64 = 0.5;
+pub const DEFAULT_ESS_THRESHOLD: Real = 0.5;
 /// Sharing is on by default ([`crate::niche`]).
 pub const DEFAULT_SHARING: bool = true;
 
@@ -51,7 +52,7 @@ pub enum Variant {
         /// The scheme of resampling and of batch parents.
         resampling: Resampling,
         /// Resample when ESS < ess_threshold·n.
-        ess_threshold: f64,
+        ess_threshold: Real,
     },
 }
 
@@ -75,8 +76,8 @@ pub struct Config {
     pub(crate) n_explore: Option<u64>,
     pub(crate) schedule: Schedule,
     pub(crate) noise_kind: NoiseKind,
-    pub(crate) eps0: Option<Vec<f64>>,
-    pub(crate) decay: Option<f64>,
+    pub(crate) eps0: Option<Vec<Real>>,
+    pub(crate) decay: Option<Real>,
     pub(crate) noise_scale: NoiseScale,
     pub(crate) search: Search,
     pub(crate) sharing: bool,
@@ -89,7 +90,7 @@ pub struct Config {
 
 impl Config {
     /// Defaults for the box Θ given as `[(low, high), ...]`; see each setter.
-    pub fn new(bounds: &[(f64, f64)]) -> Result<Self> {
+    pub fn new(bounds: &[(Real, Real)]) -> Result<Self> {
         Ok(Self::from_bounds(Bounds::new(bounds)?))
     }
 
@@ -142,20 +143,20 @@ impl Config {
 
     /// ε0, the same in every dimension (default [`DEFAULT_EPS0_FRACTION`] of
     /// each dimension's width).
-    pub fn eps0(mut self, eps0: f64) -> Self {
+    pub fn eps0(mut self, eps0: Real) -> Self {
         self.eps0 = Some(alloc::vec![eps0; self.bounds.dim()]);
         self
     }
 
     /// ε0 per dimension.
-    pub fn eps0_per_dim(mut self, eps0: &[f64]) -> Self {
+    pub fn eps0_per_dim(mut self, eps0: &[Real]) -> Self {
         self.eps0 = Some(eps0.to_vec());
         self
     }
 
     /// λ, the noise decay per trial (default [`DEFAULT_LOCAL_DECAY`] with the
     /// local noise scale, [`DEFAULT_DECAY`] with the global one).
-    pub fn decay(mut self, decay: f64) -> Self {
+    pub fn decay(mut self, decay: Real) -> Self {
         self.decay = Some(decay);
         self
     }
@@ -180,7 +181,7 @@ impl Config {
     /// ε_n = ε0·λ^(n−L−1) with the defaults [`DEFAULT_EPS0_FRACTION`] and
     /// [`DEFAULT_DECAY`], no sharing, exploitation over every particle. The
     /// other options keep their defaults.
-    pub fn paper(bounds: &[(f64, f64)]) -> Result<Self> {
+    pub fn paper(bounds: &[(Real, Real)]) -> Result<Self> {
         Ok(Self::new(bounds)?
             .search(Search::Particles)
             .noise_scale(NoiseScale::Global)
@@ -343,12 +344,12 @@ impl Config {
         match (self.capacity, self.variant) {
             (Some(c), _) if c < 2 => Err(Error::InvalidOption {
                 name: "capacity",
-                value: c as f64,
+                value: c as Real,
                 expected: "at least 2",
             }),
             (Some(c), Variant::Sis) => Err(Error::InvalidOption {
                 name: "capacity",
-                value: c as f64,
+                value: c as Real,
                 expected: "unset with variant sis (a capacity needs variant sir)",
             }),
             _ => Ok(()),

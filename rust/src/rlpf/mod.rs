@@ -12,8 +12,8 @@
 //! A fixed `capacity` bounds memory; `ask_into` and `tell` allocate nothing
 //! once the set has reached it.
 //! ```
-//! # fn run_trial(theta: &[f64]) -> f64 {
-//! #     1000.0 - f64::min((theta[0] + 25.0).abs(), (theta[0] - 25.0).abs()).powi(2)
+//! # fn run_trial(theta: &[rlpf::Real]) -> rlpf::Real {
+//! #     1000.0 - rlpf::Real::min((theta[0] + 25.0).abs(), (theta[0] - 25.0).abs()).powi(2)
 //! # }
 //! # fn main() -> Result<(), rlpf::Error> {
 //! let cfg = rlpf::Config::new(&[(-50.0, 50.0), (-50.0, 50.0)])?
@@ -44,6 +44,7 @@ mod restore;
 mod sir;
 mod tell;
 
+use crate::real::Real;
 use alloc::vec::Vec;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -95,8 +96,8 @@ pub struct Rlpf {
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 struct Best {
-    theta: Vec<f64>,
-    reward: f64,
+    theta: Vec<Real>,
+    reward: Real,
 }
 
 // Reused buffers, so that resampling allocates nothing once they have grown.
@@ -183,14 +184,14 @@ impl Rlpf {
     }
 
     /// The local noise scale of each particle (empty with the global scale).
-    pub fn local_scales(&self) -> &[f64] {
+    pub fn local_scales(&self) -> &[Real] {
         self.local.as_ref().map_or(&[], |l| l.scales())
     }
 
     /// With [`Search::Lineages`]: lineages founded and retired so far, and
     /// the step size σ (a fraction of the width) and tip reward (in the
     /// caller's sense) of the best live ones, best first.
-    pub fn lineages(&self) -> Option<((u64, u64), Vec<(f64, f64)>)> {
+    pub fn lineages(&self) -> Option<((u64, u64), Vec<(Real, Real)>)> {
         self.lineages.as_ref().map(|l| {
             let live = l.summary().map(|(s, r)| (s, self.user(r))).collect();
             (l.counts(), live)
@@ -203,17 +204,17 @@ impl Rlpf {
     }
 
     /// θ of particle i.
-    pub fn theta(&self, i: usize) -> &[f64] {
+    pub fn theta(&self, i: usize) -> &[Real] {
         self.particles.theta(i)
     }
 
     /// R of particle i, in the caller's sense.
-    pub fn reward(&self, i: usize) -> f64 {
+    pub fn reward(&self, i: usize) -> Real {
         self.user(self.particles.rewards()[i])
     }
 
     /// The (unnormalised) weight g(R_i) of particle i.
-    pub fn weight(&self, i: usize) -> f64 {
+    pub fn weight(&self, i: usize) -> Real {
         // From the reward, not as a difference of prefix sums: a weight below
         // half an ulp of the running sum would read as 0 there.
         match self.config.transform {
@@ -226,7 +227,7 @@ impl Rlpf {
     }
 
     /// The best particle ever told (θ, R in the caller's sense).
-    pub fn best(&self) -> Option<(&[f64], f64)> {
+    pub fn best(&self) -> Option<(&[Real], Real)> {
         self.best
             .as_ref()
             .map(|b| (b.theta.as_slice(), self.user(b.reward)))
@@ -235,7 +236,7 @@ impl Rlpf {
     /// A reward between the caller's sense and the internal, maximised one
     /// (the map is its own inverse).
     #[inline]
-    fn user(&self, r: f64) -> f64 {
+    fn user(&self, r: Real) -> Real {
         if self.config.maximize {
             r
         } else {
@@ -245,7 +246,7 @@ impl Rlpf {
 
     /// The rewards the weights are computed from: under SIR the effective
     /// rewards of the resampled copies, else the particles' own.
-    fn weighted(&self) -> &[f64] {
+    fn weighted(&self) -> &[Real] {
         match &self.sir {
             Some(sir) => &sir.effective,
             None => self.particles.rewards(),
@@ -302,8 +303,8 @@ fn check_len(what: &'static str, got: usize, expected: usize) -> Result<()> {
 /// A stored weight divided by its niche's count m; unshared where the
 /// division would underflow to 0 (subnormal weights), so it stays > 0.
 #[inline]
-fn shared(u: f64, m: u32) -> f64 {
-    let w = u / m as f64;
+fn shared(u: Real, m: u32) -> Real {
+    let w = u / m as Real;
     if w > 0.0 {
         w
     } else {

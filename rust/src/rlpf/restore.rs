@@ -3,6 +3,7 @@
 //! continues as the state it claims to be or is refused with
 //! [`Error::Decode`] saying which invariant failed.
 
+use crate::real::{self, Real};
 use alloc::vec::Vec;
 
 use super::{config::Variant, Rlpf, MAX_COUNT};
@@ -156,10 +157,10 @@ impl Rlpf {
                 return bad("a weight is not finite and >= 0");
             }
             let (hi, lo) = (prefix[i], if i == 0 { 0.0 } else { prefix[i - 1] });
-            let gap = libm::fabs((hi - lo) - (w - c));
+            let gap = real::fabs((hi - lo) - (w - c));
             let tolerance = 8.0
-                * f64::EPSILON
-                * (libm::fabs(hi) + libm::fabs(lo) + libm::fabs(w) + libm::fabs(c));
+                * Real::EPSILON
+                * (real::fabs(hi) + real::fabs(lo) + real::fabs(w) + real::fabs(c));
             if gap.is_nan() || gap > tolerance {
                 return bad("the CDF does not match the weights");
             }
@@ -381,7 +382,7 @@ mod tests {
                     let back = forged(&opt, |s| {
                         let w = s.weighting;
                         let c = s.cdf.offset() + shift;
-                        let values: Vec<f64> = (0..s.len())
+                        let values: Vec<Real> = (0..s.len())
                             .map(|i| {
                                 super::super::shared(w.stored(s.weighted()[i]), s.crowding(i))
                                     - shift
@@ -480,7 +481,7 @@ mod tests {
             .rewards()
             .iter()
             .copied()
-            .fold(f64::MIN, f64::max);
+            .fold(Real::MIN, Real::max);
         assert!(refused(
             forged(&opt, |s| s.best.as_mut().unwrap().reward = top - 1e-6)
         ));
@@ -614,11 +615,11 @@ mod tests {
                 let mut rows = [0.0; 8];
                 for step in 0..150 {
                     opt.ask_batch_into(&mut rows, 4).unwrap();
-                    let r: Vec<f64> = rows
+                    let r: Vec<Real> = rows
                         .chunks(2)
                         .map(|x| match t {
                             Transform::Identity => 1.0 + x[0] * x[0],
-                            _ => (step as f64).sin() * 1e3 * x[1] - x[0] * 7.0,
+                            _ => (step as Real).sin() * 1e3 * x[1] - x[0] * 7.0,
                         })
                         .collect();
                     opt.tell_batch(&rows, &r).unwrap();

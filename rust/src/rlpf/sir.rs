@@ -3,6 +3,7 @@
 //! below the threshold, the particles are redrawn in proportion to their
 //! weights and the copies weigh the same.
 
+use crate::real::Real;
 use alloc::vec::Vec;
 
 use super::Rlpf;
@@ -18,7 +19,7 @@ pub(crate) struct Sir {
     // The reward each particle is weighted by. Resampled copies carry the
     // mean weight (the equal weights of SIR), expressed as the reward whose
     // weight that is, so later particles weigh on the same scale.
-    pub(crate) effective: Vec<f64>,
+    pub(crate) effective: Vec<Real>,
     // Tells since, and size after, the last resampling.
     pub(crate) since_resample: usize,
     pub(crate) resampled_len: usize,
@@ -44,7 +45,7 @@ impl Rlpf {
         let target = match self.config.capacity {
             Some(c) if n >= c => c.div_ceil(2),
             _ if sir.since_resample >= (sir.resampled_len / 2).max(1)
-                && self.cdf.ess() < ess_threshold * n as f64 =>
+                && self.cdf.ess() < ess_threshold * n as Real =>
             {
                 n
             }
@@ -57,7 +58,7 @@ impl Rlpf {
         let mut indices = core::mem::take(&mut self.scratch.indices);
         indices.clear();
         scheme.draw(&self.cdf, m, &mut self.rng, &mut indices);
-        let mean = self.cdf.total() / m as f64;
+        let mean = self.cdf.total() / m as Real;
         let mut spare = self
             .scratch
             .particles
@@ -138,7 +139,7 @@ mod tests {
                     continue;
                 }
                 let mut fresh = Cdf::new();
-                let (mut sum, mut comp) = (0.0f64, 0.0f64);
+                let (mut sum, mut comp) = (0.0 as Real, 0.0 as Real);
                 let total = opt.cdf().total();
                 for i in 0..opt.len() {
                     let w = opt.weight(i);

@@ -6,6 +6,7 @@
 //! weight that would not be finite and > 0; `commit` applies it and cannot
 //! fail. A refused tell therefore changes nothing.
 
+use crate::real::Real;
 use super::{check_count, check_len, shared, Best, Rlpf};
 use crate::error::{Error, Result};
 use crate::niche::Niches;
@@ -17,7 +18,7 @@ struct Staged {
     weighting: Weighting,
     cdf: Append,
     // The CDF before a tentative append.
-    mark: (usize, f64),
+    mark: (usize, Real),
 }
 
 enum Append {
@@ -32,14 +33,14 @@ enum Append {
 impl Rlpf {
     /// Lines 23–25: adds the particle ⟨θ, R⟩. θ must lie in the bounds and R
     /// be finite; a rejected tell changes nothing.
-    pub fn tell(&mut self, theta: &[f64], reward: f64) -> Result<()> {
+    pub fn tell(&mut self, theta: &[Real], reward: Real) -> Result<()> {
         self.tell_all(theta, core::slice::from_ref(&reward), None, false)
     }
 
     /// Tells `rewards.len()` particles whose θ are the rows of `thetas`
     /// (row-major, length m·d). All are validated first: a rejected batch
     /// changes nothing.
-    pub fn tell_batch(&mut self, thetas: &[f64], rewards: &[f64]) -> Result<()> {
+    pub fn tell_batch(&mut self, thetas: &[Real], rewards: &[Real]) -> Result<()> {
         self.tell_all(thetas, rewards, None, true)
     }
 
@@ -47,9 +48,9 @@ impl Rlpf {
     /// transform, e.g. a Python callable).
     pub fn tell_weighted(
         &mut self,
-        thetas: &[f64],
-        rewards: &[f64],
-        weights: &[f64],
+        thetas: &[Real],
+        rewards: &[Real],
+        weights: &[Real],
     ) -> Result<()> {
         self.tell_all(thetas, rewards, Some(weights), true)
     }
@@ -57,15 +58,15 @@ impl Rlpf {
     /// Checks θ rows and rewards as `tell_batch` would (lengths, bounds,
     /// finiteness), without changing anything. Lets a caller validate before
     /// computing external weights.
-    pub fn check_tell(&self, thetas: &[f64], rewards: &[f64]) -> Result<()> {
+    pub fn check_tell(&self, thetas: &[Real], rewards: &[Real]) -> Result<()> {
         self.check_inputs(thetas, rewards, true)
     }
 
     fn tell_all(
         &mut self,
-        thetas: &[f64],
-        rewards: &[f64],
-        weights: Option<&[f64]>,
+        thetas: &[Real],
+        rewards: &[Real],
+        weights: Option<&[Real]>,
         batch: bool,
     ) -> Result<()> {
         self.check(thetas, rewards, weights, batch)?;
@@ -112,9 +113,9 @@ impl Rlpf {
 
     fn check(
         &self,
-        thetas: &[f64],
-        rewards: &[f64],
-        weights: Option<&[f64]>,
+        thetas: &[Real],
+        rewards: &[Real],
+        weights: Option<&[Real]>,
         batch: bool,
     ) -> Result<()> {
         let external = self.config.transform == Transform::External;
@@ -139,7 +140,7 @@ impl Rlpf {
         Ok(())
     }
 
-    fn check_inputs(&self, thetas: &[f64], rewards: &[f64], batch: bool) -> Result<()> {
+    fn check_inputs(&self, thetas: &[Real], rewards: &[Real], batch: bool) -> Result<()> {
         let d = self.dim();
         let what = if batch { "thetas" } else { "theta" };
         check_len(what, thetas.len(), rewards.len().saturating_mul(d))?;
@@ -160,9 +161,9 @@ impl Rlpf {
     /// state is as before (a tentative append to the CDF is rolled back).
     fn stage(
         &mut self,
-        thetas: &[f64],
-        rewards: &[f64],
-        weights: Option<&[f64]>,
+        thetas: &[Real],
+        rewards: &[Real],
+        weights: Option<&[Real]>,
         batch: bool,
     ) -> Result<Staged> {
         let m = rewards.len();
@@ -182,7 +183,7 @@ impl Rlpf {
             }
         }
         self.stage_cells(thetas);
-        let too_large = |total: f64| Error::InvalidWeight {
+        let too_large = |total: Real| Error::InvalidWeight {
             index: pos(m - 1),
             reward: rewards[m - 1],
             weight: total,
@@ -190,7 +191,7 @@ impl Rlpf {
         let n = self.len();
         let mark = self.cdf.mark();
         if let Some(w) = weights {
-            let total = self.cdf.total() + w.iter().sum::<f64>();
+            let total = self.cdf.total() + w.iter().sum::<Real>();
             if !total.is_finite() {
                 return Err(too_large(total));
             }
@@ -216,7 +217,7 @@ impl Rlpf {
                 }
                 self.cdf.push(u);
             }
-            let total = self.cdf.prefix_sums()[n + m - 1] + (n + m) as f64 * c;
+            let total = self.cdf.prefix_sums()[n + m - 1] + (n + m) as Real * c;
             if !total.is_finite() {
                 self.cdf.rollback(mark);
                 return Err(too_large(total));
@@ -234,12 +235,12 @@ impl Rlpf {
             weighting.check(pos(i), self.user(r)).map_err(user_error)?;
         }
         weighting.check_range(pos(m - 1)).map_err(user_error)?;
-        let old: f64 = self.weighted().iter().map(|&r| weighting.stored(r)).sum();
-        let new: f64 = rewards
+        let old: Real = self.weighted().iter().map(|&r| weighting.stored(r)).sum();
+        let new: Real = rewards
             .iter()
             .map(|&r| weighting.stored(self.user(r)))
             .sum();
-        let total = old + new + (n + m) as f64 * weighting.offset();
+        let total = old + new + (n + m) as Real * weighting.offset();
         if !total.is_finite() {
             return Err(too_large(total));
         }
@@ -253,7 +254,7 @@ impl Rlpf {
     /// Sharing: each row's (cell, m) into the scratch buffer, read without
     /// changing the counts; rows of a batch that share a cell count the
     /// earlier ones.
-    fn stage_cells(&mut self, thetas: &[f64]) {
+    fn stage_cells(&mut self, thetas: &[Real]) {
         let mut cells = core::mem::take(&mut self.scratch.cells);
         cells.clear();
         if let Some(sharing) = &self.sharing {
@@ -286,7 +287,7 @@ impl Rlpf {
     }
 
     /// Applies a staged tell; nothing here can fail.
-    fn commit(&mut self, thetas: &[f64], rewards: &[f64], weights: Option<&[f64]>, staged: Staged) {
+    fn commit(&mut self, thetas: &[Real], rewards: &[Real], weights: Option<&[Real]>, staged: Staged) {
         self.weighting = staged.weighting;
         let d = self.dim();
         for (i, (theta, &r)) in thetas.chunks_exact(d).zip(rewards).enumerate() {
@@ -356,7 +357,7 @@ impl Rlpf {
 
 #[cfg(test)]
 mod tests {
-    use crate::{Config, Error, Rlpf, Transform, Variant};
+    use crate::{Config, Error, Real, Rlpf, Transform, Variant};
 
     fn told(cfg: Config) -> Rlpf {
         let mut opt = Rlpf::new(cfg).unwrap();
@@ -383,7 +384,7 @@ mod tests {
             // the others (weights appended tentatively) it must roll back.
             let thetas = [0.2, 0.2, 0.3, 0.3, 0.4, 0.4];
             for (rewards, bad) in [
-                ([2.0, 3.0, f64::NAN], "reward"),
+                ([2.0, 3.0, Real::NAN], "reward"),
                 ([2.0, 3.0, -5.0], "weight"),
             ] {
                 let e = opt.tell_batch(&thetas, &rewards);
@@ -421,7 +422,7 @@ mod tests {
         assert_eq!(a, b);
         // Rows opening several cells at once: the same counts and the same
         // run after, whatever the table's layout.
-        let rows: alloc::vec::Vec<f64> = (0..200).map(|i| (i as f64 * 0.618).fract()).collect();
+        let rows: alloc::vec::Vec<Real> = (0..200).map(|i| (i as Real * 0.618).fract()).collect();
         let rewards = [1.25; 100];
         a.tell_batch(&rows, &rewards).unwrap();
         for (t, &r) in rows.chunks_exact(2).zip(&rewards) {

@@ -36,7 +36,7 @@ use cortex_m::peripheral::SYST;
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
 use embedded_alloc::LlffHeap;
-use rlpf::{Config, Resampling, Rlpf, Variant};
+use rlpf::{Config, Real, Resampling, Rlpf, Variant};
 
 /// The heap: 48 KiB of the STM32F405's 128 KiB SRAM.
 const HEAP_SIZE: usize = 48 * 1024;
@@ -78,7 +78,7 @@ fn heap_bound(d: usize, capacity: usize) -> usize {
 
 /// The heap that does not grow with the particles: the bounds (two vectors
 /// of at least 4 entries), ε0 and the best θ, the CDF's block index (one
-/// f64 per 64 particles), the open asks (16 bytes each; 4 in a loop that
+/// Real per 64 particles), the open asks (16 bytes each; 4 in a loop that
 /// tells every ask) and the sharing cell of the tell in progress (16 bytes,
 /// room for 4).
 fn fixed_bytes(d: usize, capacity: usize) -> usize {
@@ -206,7 +206,7 @@ mod stack {
 }
 
 /// R with three decimals, without pulling float formatting into the firmware.
-struct Milli(f64);
+struct Milli(Real);
 
 impl core::fmt::Display for Milli {
     fn fmt(&self, f: &mut core::fmt::Formatter) -> core::fmt::Result {
@@ -218,14 +218,14 @@ impl core::fmt::Display for Milli {
 }
 
 /// A ring of optima |θ| = 25 in (-50, 50)^d, as the paper's task has.
-fn reward(theta: &[f64]) -> f64 {
-    let r2: f64 = theta.iter().map(|x| x * x).sum();
+fn reward(theta: &[Real]) -> Real {
+    let r2: Real = theta.iter().map(|x| x * x).sum();
     let off = r2 - 625.0;
     1000.0 - off * off / 2500.0
 }
 
 fn new_optimizer(d: usize, capacity: usize) -> Rlpf {
-    const BOX: [(f64, f64); 8] = [(-50.0, 50.0); 8];
+    const BOX: [(Real, Real); 8] = [(-50.0, 50.0); 8];
     let cfg = Config::new(&BOX[..d])
         .expect("valid bounds")
         .seed(7)
@@ -239,7 +239,7 @@ fn new_optimizer(d: usize, capacity: usize) -> Rlpf {
 }
 
 /// One trial: ask, run, tell.
-fn trial(opt: &mut Rlpf, theta: &mut [f64]) {
+fn trial(opt: &mut Rlpf, theta: &mut [Real]) {
     opt.ask_into(theta).expect("theta has length d");
     let r = reward(theta);
     opt.tell(theta, r).expect("an asked θ lies in the bounds");
@@ -255,13 +255,13 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 #[entry]
 fn main() -> ! {
     static mut HEAP_MEM: [MaybeUninit<u8>; HEAP_SIZE] = [MaybeUninit::uninit(); HEAP_SIZE];
-    static mut ASKS: [[f64; DIM]; TRIALS] = [[0.0; DIM]; TRIALS];
+    static mut ASKS: [[Real; DIM]; TRIALS] = [[0.0; DIM]; TRIALS];
     #[cfg(feature = "checkpoint")]
     static mut BACKUP: [u8; BACKUP_SIZE] = [0; BACKUP_SIZE];
     // SAFETY: `#[entry]` hands each `static mut` over once, as a `&'static mut`;
     // the heap is initialised once, before any allocation.
     unsafe { HEAP.heap.init(HEAP_MEM.as_mut_ptr() as usize, HEAP_SIZE) };
-    let asks: &'static mut [[f64; DIM]; TRIALS] = ASKS;
+    let asks: &'static mut [[Real; DIM]; TRIALS] = ASKS;
 
     stack::paint();
     let cp = cortex_m::Peripherals::take().expect("first take");
