@@ -107,6 +107,11 @@ const FIXTURES: [(u16, &str); 4] = [
     (4, "tests/fixtures/checkpoint-v4"),
 ];
 
+/// A checkpoint of the same run written by an f32 build (feature `f32`), at
+/// the format version it names: refused by f64 builds for its width, read by
+/// an f32 build of that version.
+const F32_FIXTURE: (u16, &str) = (4, "tests/fixtures/checkpoint-v4-f32");
+
 fn fixture_path(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(name)
 }
@@ -182,7 +187,11 @@ fn fnv(xs: &[Real]) -> u64 {
 #[test]
 #[ignore]
 fn write_fixture() {
-    let (version, stem) = FIXTURES[FIXTURES.len() - 1];
+    let (version, stem) = if cfg!(feature = "f32") {
+        F32_FIXTURE
+    } else {
+        FIXTURES[FIXTURES.len() - 1]
+    };
     assert_eq!(
         version,
         rlpf::checkpoint::FORMAT_VERSION,
@@ -204,11 +213,19 @@ fn fixtures_are_read_exactly_or_refused_clearly() {
         rlpf::checkpoint::FORMAT_VERSION,
         "a new format version needs its fixture"
     );
-    for (version, stem) in FIXTURES {
+    for (version, stem) in FIXTURES.into_iter().chain([F32_FIXTURE]) {
         let bytes = std::fs::read(fixture_path(&format!("{stem}.bin"))).unwrap();
-        assert_eq!(&bytes[..4], b"RLPF");
+        let f32_file = stem == F32_FIXTURE.1;
+        assert_eq!(&bytes[..4], if f32_file { b"RLPS" } else { b"RLPF" });
         assert_eq!(u16::from_le_bytes([bytes[4], bytes[5]]), version, "{stem}");
         let result = Rlpf::from_bytes(&bytes);
+        if f32_file != cfg!(feature = "f32") {
+            // The other float width: refused, saying so, whatever the version.
+            let e = result.expect_err("a checkpoint of the other float width must be refused");
+            let other = if f32_file { "of an f32 build" } else { "of an f64 build" };
+            assert!(e.to_string().contains(other), "{stem}: {e}");
+            continue;
+        }
         if version != rlpf::checkpoint::FORMAT_VERSION {
             // An older format: refused, saying that the version is the reason.
             let e = result.expect_err("an old format version must be refused, not guessed at");

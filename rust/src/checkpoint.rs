@@ -1,15 +1,16 @@
 //! Exact save and restore of the whole state, generator included (feature `serde`).
 //!
-//! Format: the magic `RLPF`, a format version (u16, little endian), the
-//! payload length (u64), an FNV-1a 64 checksum of the payload (u64), then the
-//! payload, [postcard](https://docs.rs/postcard) of [`Rlpf`]. A restored
-//! optimiser continues bit-identically. Restoring checks the header, the
-//! checksum and every invariant of the state, so foreign, truncated,
-//! corrupted or wrong-version bytes give [`Error::Decode`] saying which.
+//! Format: the magic `RLPF` (`RLPS` from a build with the feature `f32`), a
+//! format version (u16, little endian), the payload length (u64), an FNV-1a
+//! 64 checksum of the payload (u64), then the payload,
+//! [postcard](https://docs.rs/postcard) of [`Rlpf`]. A restored optimiser
+//! continues bit-identically. Restoring checks the header, the checksum and
+//! every invariant of the state, so foreign, truncated, corrupted,
+//! wrong-version or wrong-width bytes give [`Error::Decode`] saying which.
 //!
 //! | bytes | field |
 //! |---|---|
-//! | 0..4 | magic `RLPF` |
+//! | 0..4 | magic: `RLPF` for `f64`, `RLPS` for `f32` ([`MAGIC`]) |
 //! | 4..6 | format version, u16 LE ([`FORMAT_VERSION`]) |
 //! | 6..14 | payload length, u64 LE |
 //! | 14..22 | FNV-1a 64 of the payload, u64 LE |
@@ -17,7 +18,10 @@
 //!
 //! The version changes with every change of the payload's layout; a build
 //! reads its own version and refuses any other by name ("older" or
-//! "newer"), never guessing at a layout. Decoding allocates in proportion to
+//! "newer"), never guessing at a layout. The float width is in the magic, not
+//! in the version, because the two widths are two layouts of every version:
+//! an `f64` build refuses an `f32` checkpoint, and the other way round, by
+//! name, before it reads the version. Decoding allocates in proportion to
 //! the input: a length that claims more elements than bytes remain is not
 //! trusted for preallocation, and the checksum is verified first.
 //!
@@ -41,8 +45,25 @@ use alloc::vec::Vec;
 use crate::error::{Error, Result};
 use crate::rlpf::Rlpf;
 
-/// The first bytes of every checkpoint.
+/// The first bytes of every checkpoint of this build: `RLPF` when
+/// [`Real`](crate::Real) is `f64`, `RLPS` (single precision) when it is `f32`.
+#[cfg(not(feature = "f32"))]
 pub const MAGIC: [u8; 4] = *b"RLPF";
+/// The first bytes of every checkpoint of this build: `RLPF` when
+/// [`Real`](crate::Real) is `f64`, `RLPS` (single precision) when it is `f32`.
+#[cfg(feature = "f32")]
+pub const MAGIC: [u8; 4] = *b"RLPS";
+// The magic of the other float width, refused by name.
+#[cfg(not(feature = "f32"))]
+const OTHER_WIDTH: ([u8; 4], &str) = (
+    *b"RLPS",
+    "checkpoint of an f32 build (feature f32); this build's floats are f64",
+);
+#[cfg(feature = "f32")]
+const OTHER_WIDTH: ([u8; 4], &str) = (
+    *b"RLPF",
+    "checkpoint of an f64 build; this build's floats are f32 (feature f32)",
+);
 /// The format version written by this build.
 pub const FORMAT_VERSION: u16 = 4;
 const HEADER: usize = 4 + 2 + 8 + 8;
@@ -143,6 +164,9 @@ fn decode(reason: &'static str) -> Error {
 /// Checks the magic and the version of a header (`HEADER` bytes, or fewer
 /// when the input is shorter) and returns the payload length and checksum.
 fn check_header(bytes: &[u8]) -> Result<(u64, u64)> {
+    if bytes.len() >= 4 && bytes[..4] == OTHER_WIDTH.0 {
+        return Err(decode(OTHER_WIDTH.1));
+    }
     if bytes.len() < 4 || bytes[..4] != MAGIC {
         return Err(decode("not an rlpf checkpoint (bad magic)"));
     }
@@ -272,7 +296,13 @@ mod tests {
         older[4..6].copy_from_slice(&(FORMAT_VERSION - 1).to_le_bytes());
         assert!(reason(&older).contains("older"));
         assert!(reason(b"").contains("magic"));
-        assert!(reason(b"RLPF").contains("truncated header"));
+        // The other float width, whatever follows its magic.
+        let mut other = bytes.clone();
+        other[..4].copy_from_slice(&OTHER_WIDTH.0);
+        let other_width = if cfg!(feature = "f32") { "an f64 build" } else { "an f32 build" };
+        assert!(reason(&other).contains(other_width));
+        assert!(reason(&other[..4]).contains(other_width));
+        assert!(reason(&MAGIC).contains("truncated header"));
         assert!(reason(&[bytes.as_slice(), b"x"].concat()).contains("trailing"));
     }
 
