@@ -85,12 +85,14 @@ proptest! {
         }
         let min = rewards.iter().cloned().fold(Real::INFINITY, Real::min);
         let max = rewards.iter().cloned().fold(Real::NEG_INFINITY, Real::max);
+        prop_assume!(max > min); // equal rewards: the floor is the smallest float, not 0.01 · 0
         let delta = 0.01 * (max - min);
         let total: Real = rewards.iter().map(|r| r - min + delta).sum();
         for (i, &r) in rewards.iter().enumerate() {
             let want = (r - min + delta) / total;
             let got = opt.weight(i) / opt.cdf().total();
-            prop_assert!((got - want).abs() < 1e-9, "{i}: {got} vs {want}");
+            let tolerance: Real = if cfg!(feature = "f32") { 1e-5 } else { 1e-9 };
+            prop_assert!((got - want).abs() < tolerance, "{i}: {got} vs {want}");
         }
     }
 

@@ -88,9 +88,9 @@ struct Log {
     steady_trials: u64,
     /// Allocations inside ask_into + tell before WARM_UP (buffers growing).
     warm_up_allocations: usize,
-    loop_seconds: Real,
-    core_seconds: Real,
-    checkpoint_seconds: Real,
+    loop_seconds: f64,
+    core_seconds: f64,
+    checkpoint_seconds: f64,
     checkpoints: u64,
 }
 
@@ -187,9 +187,9 @@ fn main() -> Result<(), rlpf::Error> {
     let u = &uninterrupted;
     println!(
         "  {:.2} µs per trial in all; ask_into + tell {:.2} µs; a checkpoint {:.0} µs (every {EVERY})",
-        1e6 * u.loop_seconds / TRIALS as Real,
-        1e6 * u.core_seconds / TRIALS as Real,
-        1e6 * u.checkpoint_seconds / u.checkpoints as Real,
+        1e6 * u.loop_seconds / TRIALS as f64,
+        1e6 * u.core_seconds / TRIALS as f64,
+        1e6 * u.checkpoint_seconds / u.checkpoints as f64,
     );
     println!(
         "  {} particles in memory, {} resamplings; checkpoint {} bytes (postcard)",

@@ -111,6 +111,7 @@ impl Bounds {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::real::tol;
     use rand::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -142,7 +143,7 @@ mod tests {
         let b = Bounds::new(&[(0.0, 1.0)]).unwrap();
         assert!(b.contains(&[1.0]));
         assert!(!b.contains(&[Real::NAN]));
-        assert!(!b.contains(&[1.0 + 1e-12]));
+        assert!(!b.contains(&[1.0 + tol(1e-12)]));
         assert!(!b.contains(&[0.5, 0.5]));
     }
 }

@@ -20,6 +20,7 @@ pub(crate) fn fnv1a(words: impl IntoIterator<Item = u64>) -> u64 {
 /// The key of an ask: FNV-1a over the bits of θ, so that an ask and the tell
 /// of the same θ hash alike.
 #[inline]
+#[allow(clippy::useless_conversion)] // from u32 for f32
 pub(crate) fn theta_key(theta: &[Real]) -> u64 {
     fnv1a(theta.iter().map(|x| u64::from(x.to_bits())))
 }

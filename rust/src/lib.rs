@@ -42,6 +42,8 @@
 #![cfg_attr(docsrs, feature(doc_cfg))]
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
+// The constants are written to f64's precision, and an f32 build rounds them once.
+#![cfg_attr(feature = "f32", allow(clippy::excessive_precision))]
 
 extern crate alloc;
 #[cfg(feature = "std")]

@@ -571,6 +571,7 @@ fn rank_one(a: &mut [Real], a_inv: &mut [Real], work: &mut Vec<Real>, alpha: Rea
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::real::tol;
     use rand::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -586,7 +587,7 @@ mod tests {
             let mut h = 0.0;
             for i in 0..n {
                 h += rank_weight(i, n) / total;
-                assert!((RANK_CDF[n - 1][i] - h).abs() < 1e-15, "{n} {i}");
+                assert!((RANK_CDF[n - 1][i] - h).abs() < tol(1e-15), "{n} {i}");
             }
         }
     }
@@ -632,7 +633,7 @@ mod tests {
                     .map(|m| lin.a[i * d + m] * lin.a_inv[m * d + k])
                     .sum();
                 let want = if i == k { 1.0 } else { 0.0 };
-                assert!((p - want).abs() < 1e-9, "{i} {k}: {p}");
+                assert!((p - want).abs() < if cfg!(feature = "f32") { 1e-4 } else { 1e-9 }, "{i} {k}: {p}");
             }
         }
         let det = |a: &[Real]| {

@@ -242,14 +242,14 @@ impl LocalScales {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::real;
+    use crate::real::{self, tol};
 
     #[test]
     fn factors_are_the_one_fifth_rule() {
-        assert!((SUCCESS_FACTOR - real::exp(1.0 / 3.0)).abs() < 1e-15);
-        assert!((FAILURE_FACTOR - real::exp(-1.0 / 12.0)).abs() < 1e-15);
+        assert!((SUCCESS_FACTOR - real::exp(1.0 / 3.0)).abs() < tol(1e-15));
+        assert!((FAILURE_FACTOR - real::exp(-1.0 / 12.0)).abs() < tol(1e-15));
         // One success and four failures leave the scale where it was.
-        assert!((SUCCESS_FACTOR * real::pow(FAILURE_FACTOR, 4.0) - 1.0).abs() < 1e-14);
+        assert!((SUCCESS_FACTOR * real::pow(FAILURE_FACTOR, 4.0) - 1.0).abs() < tol(1e-14));
     }
 
     #[test]

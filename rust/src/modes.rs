@@ -995,13 +995,15 @@ mod tests {
 
     #[test]
     fn spread_stays_finite_in_a_huge_box() {
-        let mut opt = Rlpf::new(Config::new(&[(-1e300, 1e300)]).unwrap().seed(1)).unwrap();
-        for (x, r) in [(-9e299, 1.0), (9e299, 0.5), (0.0, 0.0)] {
+        // 1.8e300 for f64, 3.4e30 for f32: squares of the differences overflow.
+        let huge = Real::MAX / 1e8;
+        let mut opt = Rlpf::new(Config::new(&[(-huge, huge)]).unwrap().seed(1)).unwrap();
+        for (x, r) in [(-0.9 * huge, 1.0), (0.9 * huge, 0.5), (0.0, 0.0)] {
             opt.tell(&[x], r).unwrap();
         }
         let modes = opt.modes(None, None).unwrap();
         assert!(modes.iter().all(|m| m.spread.is_finite()), "{modes:?}");
-        assert!(modes[0].spread > 1e299);
+        assert!(modes[0].spread > 0.1 * huge);
         assert_eq!(distance(&[3.0, 0.0], &[0.0, 4.0]), 5.0);
     }
 

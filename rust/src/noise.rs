@@ -50,6 +50,28 @@ pub enum Boundary {
 
 const RESAMPLE_TRIES: usize = 16;
 
+// Each multiplication of the cached λ^k rounds by up to half an ulp, so the
+// cache drifts from pow by up to k/2 ulps after k trials. For f64 that is
+// 1e-9 after 10^7 trials, and the cache is never re-anchored (the noise scales
+// of an f64 run stay those of earlier releases, bit for bit); for f32 it could
+// reach 1e-3 after 10^4 trials, so pow re-anchors it every 256 trials, which
+// bounds the drift to 128 ulps (8e-6).
+#[cfg(not(feature = "f32"))]
+const REANCHOR: u64 = u64::MAX;
+#[cfg(feature = "f32")]
+const REANCHOR: u64 = 256;
+// What a restored cache may differ from pow by: far above the drift, far
+// below a damaged value. Below TINY (about 1e18 times the smallest normal
+// number) λ^k nears the subnormals, where only a tiny cached value is checked.
+#[cfg(all(feature = "serde", not(feature = "f32")))]
+const CACHE_TOLERANCE: Real = 1e-6;
+#[cfg(all(feature = "serde", not(feature = "f32")))]
+const TINY: Real = 1e-290;
+#[cfg(all(feature = "serde", feature = "f32"))]
+const CACHE_TOLERANCE: Real = 1e-4;
+#[cfg(all(feature = "serde", feature = "f32"))]
+const TINY: Real = 1e-20;
+
 /// The noise of lines 18–19: kind, ε0 per dimension and decay λ.
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -122,14 +144,14 @@ impl Noise {
     }
 
     /// [`Noise::factor`] through the cache: a few multiplications by λ when k
-    /// moved forward by at most 8, else `pow`. Deterministic given the state,
-    /// which holds the cache.
+    /// moved forward by at most 8 within a stretch of `REANCHOR` trials,
+    /// else `pow`. Deterministic given the state, which holds the cache.
     fn advance(&mut self, n: u64, l: u64) -> Real {
         let k = n.saturating_sub(l).saturating_sub(1);
         if self.decay == 1.0 {
             return 1.0;
         }
-        if k >= self.cached_k && k - self.cached_k <= 8 {
+        if k >= self.cached_k && k - self.cached_k <= 8 && k / REANCHOR == self.cached_k / REANCHOR {
             while self.cached_k < k {
                 self.cached_factor *= self.decay;
                 self.cached_k += 1;
@@ -150,7 +172,7 @@ impl Noise {
         );
         // λ^k may underflow to 0 after many trials.
         (0.0..=1.0).contains(&f)
-            && (exact < 1e-290 && f < 1e-280 || real::fabs(f / exact - 1.0) < 1e-6)
+            && (exact < TINY && f < 1e10 * TINY || real::fabs(f / exact - 1.0) < CACHE_TOLERANCE)
     }
 
     fn draw<R: Rng + ?Sized>(&self, rng: &mut R) -> Real {
@@ -211,6 +233,7 @@ pub(crate) fn reflect(x: Real, lo: Real, hi: Real) -> Real {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::real::tol;
     use rand::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -233,21 +256,24 @@ mod tests {
     #[test]
     fn cached_factor_matches_pow() {
         let mut n = Noise::new(NoiseKind::Gaussian, alloc::vec![1.0], 0.999).unwrap();
+        // The drift the cache allows (see REANCHOR), with room for pow's own error.
+        let tolerance: Real = if cfg!(feature = "f32") { 2e-5 } else { 1e-11 };
         for t in (1..20_000).chain([50_000, 50_003, 10, 11]) {
             let (fast, exact) = (n.advance(t, 5), n.factor(t, 5));
-            assert!((fast / exact - 1.0).abs() < 1e-11, "{t}: {fast} vs {exact}");
+            assert!((fast / exact - 1.0).abs() < tolerance, "{t}: {fast} vs {exact}");
         }
     }
 
     #[test]
     fn an_overflowing_perturbation_stays_inside() {
-        let b = Bounds::new(&[(-1.0, 1.0), (0.0, 1.7e308)]).unwrap();
+        let b = Bounds::new(&[(-1.0, 1.0), (0.0, 0.95 * Real::MAX)]).unwrap();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
-        let mut noise = Noise::new(NoiseKind::Gaussian, alloc::vec![1e308, 1e308], 1.0).unwrap();
+        let eps = 0.55 * Real::MAX;
+        let mut noise = Noise::new(NoiseKind::Gaussian, alloc::vec![eps, eps], 1.0).unwrap();
         for mode in [Boundary::Clip, Boundary::Reflect, Boundary::Resample] {
             let mut out = [0.0; 2];
             for _ in 0..200 {
-                noise.perturb(&mut rng, &[0.5, 1.6e308], &mut out, 5, 0, 1.0, &b, mode);
+                noise.perturb(&mut rng, &[0.5, 0.9 * Real::MAX], &mut out, 5, 0, 1.0, &b, mode);
                 assert!(b.contains(&out), "{mode:?}: {out:?}");
             }
         }
@@ -257,8 +283,8 @@ mod tests {
     fn reflect_folds_into_the_box() {
         assert_eq!(reflect(1.5, 0.0, 1.0), 0.5);
         assert_eq!(reflect(-0.25, 0.0, 1.0), 0.25);
-        assert!((reflect(7.3, 0.0, 1.0) - 0.7).abs() < 1e-12);
-        assert!((reflect(-7.3, 0.0, 1.0) - 0.7).abs() < 1e-12);
+        assert!((reflect(7.3, 0.0, 1.0) - 0.7).abs() < tol(1e-12));
+        assert!((reflect(-7.3, 0.0, 1.0) - 0.7).abs() < tol(1e-12));
     }
 
     #[test]

@@ -11,7 +11,7 @@
 //! build, so every function, the checkpoint layout and the error values keep
 //! their plain signatures. A cargo feature is not additive here: a build graph
 //! holds one `rlpf`, so any crate that enables `f32` makes it `f32` for all
-//! (the Python binding refuses to build then, see [`BITS`]).
+//! (the Python binding refuses to build then, see [`require_f64`](crate::require_f64)).
 //!
 //! The functions below are the `libm` functions of [`Real`], under their
 //! `f64` names, so that the code reads the same for both.
@@ -23,10 +23,32 @@ pub type Real = f64;
 #[cfg(feature = "f32")]
 pub type Real = f32;
 
-/// The width of [`Real`] in bits (64, or 32 with the feature `f32`); a crate
-/// that needs one width can assert it at compile time:
-/// `const _: () = assert!(rlpf::real::BITS == 64);`
+/// The width of [`Real`] in bits: 64, or 32 with the feature `f32`.
 pub const BITS: u32 = 8 * core::mem::size_of::<Real>() as u32;
+
+/// Stops the build of the crate that invokes it, with `message`, unless
+/// [`Real`] is `f64`: for a crate written for the `f64` core, which some other
+/// crate of the build could turn to `f32`. The message comes first, before
+/// the type errors the other width causes, as macros expand before types are
+/// checked (an assertion on [`BITS`] would come after them, if at all).
+#[cfg(not(feature = "f32"))]
+#[macro_export]
+macro_rules! require_f64 {
+    ($message:literal) => {};
+}
+
+/// Stops the build of the crate that invokes it, with `message`, unless
+/// [`Real`] is `f64`: for a crate written for the `f64` core, which some other
+/// crate of the build could turn to `f32`. The message comes first, before
+/// the type errors the other width causes, as macros expand before types are
+/// checked (an assertion on [`BITS`] would come after them, if at all).
+#[cfg(feature = "f32")]
+#[macro_export]
+macro_rules! require_f64 {
+    ($message:literal) => {
+        compile_error!($message);
+    };
+}
 
 #[cfg(not(feature = "f32"))]
 mod imp {
@@ -42,3 +64,11 @@ mod imp {
 }
 
 pub use imp::*;
+
+/// A test tolerance stated for `f64`, as the same number of ulps of [`Real`]
+/// (for `f32`, 2²⁹ ≈ 5.4·10⁸ times larger): the tests state their tolerances
+/// once, for `f64`, and hold them to the precision of the build.
+#[cfg(test)]
+pub(crate) fn tol(tolerance: Real) -> Real {
+    tolerance * (Real::EPSILON / f64::EPSILON as Real)
+}

@@ -120,11 +120,15 @@ pub const DEFAULT_RELATIVE_BETA: bool = true;
 /// (section 6).
 pub const DEFAULT_POWER: Real = 2.0;
 
-// Exponents above this rebase the exponential's reference (e^64 leaves room
-// for 2^900 particles before the prefix sums could overflow).
+// Exponents above this rebase the exponential's reference (e^64 = 2^92 leaves
+// room for 2^900 particles before f64 prefix sums could overflow, 2^35 for f32).
 const REBASE_EXP: Real = 64.0;
-// The exponential's exponent is clamped below so no weight underflows to 0.
+// The exponential's exponent is clamped below so no weight underflows to 0:
+// e^8 above the smallest normal number, e^-708 for f64 and e^-87 for f32.
+#[cfg(not(feature = "f32"))]
 const MIN_EXP: Real = -700.0;
+#[cfg(feature = "f32")]
+const MIN_EXP: Real = -79.0;
 // The shift's floor δ as a fraction of the reward spread.
 const SHIFT_FLOOR: Real = 0.01;
 // The shift's weights are scaled by 1/4 (normalised weights are unchanged)
@@ -413,6 +417,7 @@ impl Weighting {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::real::tol;
 
     fn weights(t: Transform, rewards: &[Real]) -> alloc::vec::Vec<Real> {
         let mut w = Weighting::new(t);
@@ -437,7 +442,7 @@ mod tests {
         // Stored at a quarter scale, which leaves the normalised weights unchanged.
         let delta = 0.2;
         for (x, want) in w.iter().zip([10.0 + delta, delta, 20.0 + delta]) {
-            assert!((x / SHIFT_SCALE - want).abs() < 1e-9, "{x} vs {want}");
+            assert!((x / SHIFT_SCALE - want).abs() < tol(1e-12) * want, "{x} vs {want}");
         }
     }
 
@@ -450,12 +455,12 @@ mod tests {
         let a = weights(t, &[0.0, 0.5, 1.0]);
         let b = weights(t, &[0.0, 5e8, 1e9]);
         for (x, y) in a.iter().zip(&b) {
-            assert!((x / a[2] - y / b[2]).abs() < 1e-12);
+            assert!((x / a[2] - y / b[2]).abs() < tol(1e-12));
         }
         // β = 5 / spread, the spread taken at the last rebuild (within a factor 2).
         let ratio = a[0] / a[2];
         assert!(
-            ratio >= real::exp(-10.0) - 1e-15 && ratio <= real::exp(-5.0) + 1e-15,
+            ratio >= real::exp(-10.0) - tol(1e-15) && ratio <= real::exp(-5.0) + tol(1e-15),
             "{ratio}"
         );
     }
@@ -474,7 +479,8 @@ mod tests {
 
     #[test]
     fn huge_and_tiny_rewards_stay_positive_and_finite() {
-        let rewards = [1e300, -1e300, 5e-324, 0.0, Real::MAX, -Real::MAX];
+        let huge = Real::MAX / 1e8;
+        let rewards = [huge, -huge, Real::from_bits(1), 0.0, Real::MAX, -Real::MAX];
         for t in [
             Transform::Shift,
             Transform::default(),

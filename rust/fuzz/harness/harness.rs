@@ -30,6 +30,7 @@ pub struct Input<'a> {
 }
 
 // Values that break floating-point code, favoured by `Input::real`.
+#[cfg(not(feature = "f32"))]
 const EDGES: [Real; 22] = [
     Real::NAN,
     Real::INFINITY,
@@ -54,6 +55,38 @@ const EDGES: [Real; 22] = [
     Real::EPSILON,
     0.5,
 ];
+// The same edges in f32's range, which ends near 1e-45 and 3.4e38.
+#[cfg(feature = "f32")]
+const EDGES: [Real; 22] = [
+    Real::NAN,
+    Real::INFINITY,
+    Real::NEG_INFINITY,
+    0.0,
+    -0.0,
+    1e-45,
+    -1e-45,
+    Real::MIN_POSITIVE,
+    1e-35,
+    -1e-35,
+    1e-9,
+    1.0,
+    -1.0,
+    1e9,
+    1e35,
+    -1e35,
+    3e38,
+    -3e38,
+    Real::MAX,
+    Real::MIN,
+    Real::EPSILON,
+    0.5,
+];
+
+// A huge finite value with room to spare before overflow.
+#[cfg(not(feature = "f32"))]
+const HUGE: Real = 1e300;
+#[cfg(feature = "f32")]
+const HUGE: Real = 1e35;
 
 impl<'a> Input<'a> {
     pub fn new(data: &'a [u8]) -> Self {
@@ -101,7 +134,7 @@ impl<'a> Input<'a> {
     pub fn real(&mut self) -> Real {
         match self.u8() as usize {
             b if b < EDGES.len() => EDGES[b],
-            b if b < 64 => Real::from_bits(self.u64()),
+            b if b < 64 => Real::from_bits(self.u64() as _),
             b if b < 80 => -self.unit() * (10 as Real).powi(self.below(40) as i32 - 20),
             _ => (self.u16() as i16) as Real / 64.0,
         }
@@ -142,7 +175,7 @@ pub fn config(input: &mut Input<'_>) -> Option<Config> {
                 // Narrow, wide and far-off boxes: widths 1e-9 to 1e9.
                 let half = (10 as Real).powi(input.below(19) as i32 - 9);
                 let centre = input.real();
-                let centre = if centre.is_finite() && centre.abs() < 1e300 {
+                let centre = if centre.is_finite() && centre.abs() < HUGE {
                     centre
                 } else {
                     0.0
@@ -349,7 +382,7 @@ fn check_modes(opt: &Rlpf) {
     let options = [
         (None, None),
         (Some(rlpf::MinReward::Fraction(0.5)), Some(1e-9)),
-        (Some(rlpf::MinReward::Absolute(Real::MIN)), Some(1e300)),
+        (Some(rlpf::MinReward::Absolute(Real::MIN)), Some(HUGE)),
     ];
     for (min_reward, radius) in options {
         let modes = opt

@@ -18,6 +18,10 @@ mod options;
 
 use pyo3::prelude::*;
 
+// Python's floats and numpy's float64 arrays pass to the core without a
+// conversion, and its checkpoints are those of every other f64 build.
+rlpf::require_f64!("the Python binding needs the f64 core: build rlpf without its feature f32");
+
 // Safe without the GIL: the class is frozen and its state sits behind a Mutex.
 #[pymodule(gil_used = false)]
 fn _rlpf(m: &Bound<'_, PyModule>) -> PyResult<()> {

@@ -406,7 +406,9 @@ mod tests {
             sir(cfg().transform(Transform::Shift)),
         ] {
             let opt = run(c, 200);
-            for delta in [1e-9, 0.5, -3.0] {
+            // The smallest of them is a few hundred ulps of the reference.
+            let small: Real = if cfg!(feature = "f32") { 1e-3 } else { 1e-9 };
+            for delta in [small, 0.5, -3.0] {
                 let r = forged(&opt, |s| {
                     *s.weighting.count_and_reference_mut().1 += delta;
                     // The prefix sums and the offset made to match it.
@@ -459,13 +461,12 @@ mod tests {
         let opt = run(cfg(), 200);
         let best = |s: &mut Rlpf| s.best.as_mut().unwrap().clone();
         assert!(refused(
-            forged(&opt, |s| s.best.as_mut().unwrap().reward = 1e300)
+            forged(&opt, |s| s.best.as_mut().unwrap().reward = Real::MAX / 2.0)
         ));
-        assert!(refused(forged(&opt, |s| s
-            .best
-            .as_mut()
-            .unwrap()
-            .reward -= 1e-9)));
+        assert!(refused(forged(&opt, |s| {
+            let b = s.best.as_mut().unwrap();
+            b.reward = b.reward.next_down(); // one ulp below
+        })));
         // The reward of the best, the θ of another particle.
         assert!(refused(forged(&opt, |s| {
             let t = s.particles.theta(3).to_vec();
@@ -625,8 +626,9 @@ mod tests {
                     opt.tell_batch(&rows, &r).unwrap();
                     let mut again = opt.clone();
                     again.rederive();
+                    #[allow(clippy::useless_conversion)] // from u32 for f32
                     let bits = |o: &Rlpf| -> Vec<u64> {
-                        o.cdf.prefix_sums().iter().map(|p| p.to_bits()).collect()
+                        o.cdf.prefix_sums().iter().map(|p| u64::from(p.to_bits())).collect()
                     };
                     assert_eq!(bits(&again), bits(&opt), "{k} {seed} {step}");
                     assert_eq!(again, opt, "{k} {seed} {step}");

@@ -112,6 +112,7 @@ impl Rlpf {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::real::tol;
 
     /// A long SIR run under a capacity: after every resampling and append the
     /// prefix sums are those of the weights g(R_i), rebuilt fresh or summed
@@ -153,9 +154,9 @@ mod tests {
                     };
                     sum = t;
                     let h = opt.cdf().cumulative(i + 1);
-                    assert!((h - fresh.cumulative(i + 1)).abs() <= 1e-12 * total);
+                    assert!((h - fresh.cumulative(i + 1)).abs() <= tol(1e-12) * total);
                     assert!(
-                        (h - (sum + comp)).abs() <= 1e-12 * total,
+                        (h - (sum + comp)).abs() <= tol(1e-12) * total,
                         "{transform:?} {trial}"
                     );
                 }

@@ -5,6 +5,7 @@
 //! export RUSTC=/usr/bin/rustc RUSTC_BOOTSTRAP=1    # Debian's rustc-web, with rust-web-src
 //! /usr/bin/cargo run --release -Zbuild-std=core,alloc                        # with the checkpoint
 //! /usr/bin/cargo run --release -Zbuild-std=core,alloc --no-default-features  # without serde
+//! /usr/bin/cargo run --release -Zbuild-std=core,alloc --features f32         # rlpf in f32
 //! ```
 //!
 //! A controller on a robot runs Algorithm 1 one trial at a time: ask θ, run the
@@ -55,34 +56,38 @@ const BACKUP_SIZE: usize = 4096;
 /// (d, capacity) of the heap sweep; each runs 6·capacity trials (about ten resamplings).
 const SWEEP: [(usize, usize); 5] = [(1, 64), (2, 64), (2, 128), (4, 128), (8, 128)];
 
+/// The bytes of a float of the core: 8 (f64), or 4 with the feature `f32`.
+const F: usize = core::mem::size_of::<Real>();
+
 /// The most heap an optimiser of this configuration (SIR with a capacity C,
 /// the default local noise scale and sharing) can take, in bytes, for C a
 /// power of two and a 32-bit target; the README derives each term from the
-/// core's buffers:
+/// core's buffers (F bytes a float):
 ///
 /// - θ and R of C particles, twice (the set, and the spare set a resampling
-///   gathers into): 2·(8d + 8)·C;
-/// - the SIR reward and the CDF's prefix sum: 2·8·C;
+///   gathers into): 2·(Fd + F)·C;
+/// - the SIR reward and the CDF's prefix sum: 2·F·C;
 /// - the local scale, twice (it is gathered into a spare buffer too), each
-///   buffer up to 2C entries, as it doubles from a resampled size: 2·8·2C;
+///   buffer up to 2C entries, as it doubles from a resampled size: 2·F·2C;
 /// - the lineage link and the crowding count (u32): 2·4·C;
 /// - the resampling indices (usize), up to 2C entries: 4·2C;
 /// - the sharing table, 16-byte slots at most half full: 2C slots, plus the
 ///   C-slot table it replaces while it grows: 16·3C.
 ///
-/// In all (16d + 128)·C, plus `fixed_bytes`.
+/// In all (2Fd + 8F + 64)·C: (16d + 128)·C for f64, (8d + 96)·C for f32;
+/// plus `fixed_bytes`.
 fn heap_bound(d: usize, capacity: usize) -> usize {
-    let per_particle = 2 * (8 * d + 8) + 2 * 8 + 2 * 8 * 2 + 2 * 4 + 4 * 2 + 16 * 3;
+    let per_particle = 2 * (F * d + F) + 2 * F + 2 * F * 2 + 2 * 4 + 4 * 2 + 16 * 3;
     per_particle * capacity + fixed_bytes(d, capacity)
 }
 
 /// The heap that does not grow with the particles: the bounds (two vectors
 /// of at least 4 entries), ε0 and the best θ, the CDF's block index (one
-/// Real per 64 particles), the open asks (16 bytes each; 4 in a loop that
+/// float per 64 particles), the open asks (16 bytes each; 4 in a loop that
 /// tells every ask) and the sharing cell of the tell in progress (16 bytes,
 /// room for 4).
 fn fixed_bytes(d: usize, capacity: usize) -> usize {
-    2 * 8 * d.max(4) + 2 * 8 * d + 8 * (capacity / 64) + 4 * 16 + 4 * 16
+    2 * F * d.max(4) + 2 * F * d + F * (capacity / 64) + 4 * 16 + 4 * 16
 }
 
 /// A heap that records its high-water mark: the most bytes ever in use at once.
@@ -276,7 +281,8 @@ fn main() -> ! {
 
     let nop_ticks = clock.calibrate();
     hprintln!(
-        "rlpf firmware: Cortex-M4F, heap {} B; SIR, capacity {}, d = {}, {} trials",
+        "rlpf firmware: Cortex-M4F, f{} core, heap {} B; SIR, capacity {}, d = {}, {} trials",
+        rlpf::real::BITS,
         HEAP_SIZE,
         CAPACITY,
         DIM,
