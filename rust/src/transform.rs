@@ -23,7 +23,7 @@
 //! - `Exp` with `relative = true` (the scale-free default): β = beta / spread,
 //!   the spread taken at the last rebuild, so the best particle outweighs the
 //!   worst by about e^beta ([`DEFAULT_BETA`]) whatever the reward units; the exponent is clamped
-//!   to ≥ −700 so that huge or tiny rewards never underflow a weight to 0;
+//!   to ≥ −700 (−79 for `f32`) so that huge or tiny rewards never underflow a weight to 0;
 //! - a weight that would still be non-finite or ≤ 0 (identity on R ≤ 0, a
 //!   power of a huge reward, a sum that overflows) rejects the tell with
 //!   [`Error::InvalidWeight`] and changes nothing.
