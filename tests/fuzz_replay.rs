@@ -222,7 +222,11 @@ fn fixtures_are_read_exactly_or_refused_clearly() {
         if f32_file != cfg!(feature = "f32") {
             // The other float width: refused, saying so, whatever the version.
             let e = result.expect_err("a checkpoint of the other float width must be refused");
-            let other = if f32_file { "of an f32 build" } else { "of an f64 build" };
+            let other = if f32_file {
+                "of an f32 build"
+            } else {
+                "of an f64 build"
+            };
             assert!(e.to_string().contains(other), "{stem}: {e}");
             continue;
         }

@@ -299,7 +299,11 @@ mod tests {
         // The other float width, whatever follows its magic.
         let mut other = bytes.clone();
         other[..4].copy_from_slice(&OTHER_WIDTH.0);
-        let other_width = if cfg!(feature = "f32") { "an f64 build" } else { "an f32 build" };
+        let other_width = if cfg!(feature = "f32") {
+            "an f64 build"
+        } else {
+            "an f32 build"
+        };
         assert!(reason(&other).contains(other_width));
         assert!(reason(&other[..4]).contains(other_width));
         assert!(reason(&MAGIC).contains("truncated header"));

@@ -633,7 +633,10 @@ mod tests {
                     .map(|m| lin.a[i * d + m] * lin.a_inv[m * d + k])
                     .sum();
                 let want = if i == k { 1.0 } else { 0.0 };
-                assert!((p - want).abs() < if cfg!(feature = "f32") { 1e-4 } else { 1e-9 }, "{i} {k}: {p}");
+                assert!(
+                    (p - want).abs() < if cfg!(feature = "f32") { 1e-4 } else { 1e-9 },
+                    "{i} {k}: {p}"
+                );
             }
         }
         let det = |a: &[Real]| {

@@ -151,7 +151,8 @@ impl Noise {
         if self.decay == 1.0 {
             return 1.0;
         }
-        if k >= self.cached_k && k - self.cached_k <= 8 && k / REANCHOR == self.cached_k / REANCHOR {
+        let same_stretch = k / REANCHOR == self.cached_k / REANCHOR;
+        if k >= self.cached_k && k - self.cached_k <= 8 && same_stretch {
             while self.cached_k < k {
                 self.cached_factor *= self.decay;
                 self.cached_k += 1;
@@ -260,7 +261,10 @@ mod tests {
         let tolerance: Real = if cfg!(feature = "f32") { 2e-5 } else { 1e-11 };
         for t in (1..20_000).chain([50_000, 50_003, 10, 11]) {
             let (fast, exact) = (n.advance(t, 5), n.factor(t, 5));
-            assert!((fast / exact - 1.0).abs() < tolerance, "{t}: {fast} vs {exact}");
+            assert!(
+                (fast / exact - 1.0).abs() < tolerance,
+                "{t}: {fast} vs {exact}"
+            );
         }
     }
 
@@ -273,7 +277,16 @@ mod tests {
         for mode in [Boundary::Clip, Boundary::Reflect, Boundary::Resample] {
             let mut out = [0.0; 2];
             for _ in 0..200 {
-                noise.perturb(&mut rng, &[0.5, 0.9 * Real::MAX], &mut out, 5, 0, 1.0, &b, mode);
+                noise.perturb(
+                    &mut rng,
+                    &[0.5, 0.9 * Real::MAX],
+                    &mut out,
+                    5,
+                    0,
+                    1.0,
+                    &b,
+                    mode,
+                );
                 assert!(b.contains(&out), "{mode:?}: {out:?}");
             }
         }

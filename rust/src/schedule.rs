@@ -25,8 +25,8 @@
 //! assert_eq!(s.p_explore(500, 10), 0.1);
 //! ```
 
-use crate::real::{self, Real};
 use crate::error::{Error, Result};
+use crate::real::{self, Real};
 
 /// The exploration probability function P_explore(n).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -39,8 +39,8 @@
 //! assert_eq!(opt.weight(1), 16.0); // (1 + 3)²
 //! ```
 
-use crate::real::{self, Real};
 use crate::error::{Error, Result};
+use crate::real::{self, Real};
 
 /// Which g to apply to the rewards.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -442,7 +442,10 @@ mod tests {
         // Stored at a quarter scale, which leaves the normalised weights unchanged.
         let delta = 0.2;
         for (x, want) in w.iter().zip([10.0 + delta, delta, 20.0 + delta]) {
-            assert!((x / SHIFT_SCALE - want).abs() < tol(1e-12) * want, "{x} vs {want}");
+            assert!(
+                (x / SHIFT_SCALE - want).abs() < tol(1e-12) * want,
+                "{x} vs {want}"
+            );
         }
     }
 

@@ -628,7 +628,11 @@ mod tests {
                     again.rederive();
                     #[allow(clippy::useless_conversion)] // from u32 for f32
                     let bits = |o: &Rlpf| -> Vec<u64> {
-                        o.cdf.prefix_sums().iter().map(|p| u64::from(p.to_bits())).collect()
+                        o.cdf
+                            .prefix_sums()
+                            .iter()
+                            .map(|p| u64::from(p.to_bits()))
+                            .collect()
                     };
                     assert_eq!(bits(&again), bits(&opt), "{k} {seed} {step}");
                     assert_eq!(again, opt, "{k} {seed} {step}");

@@ -6,10 +6,10 @@
 //! weight that would not be finite and > 0; `commit` applies it and cannot
 //! fail. A refused tell therefore changes nothing.
 
-use crate::real::Real;
 use super::{check_count, check_len, shared, Best, Rlpf};
 use crate::error::{Error, Result};
 use crate::niche::Niches;
+use crate::real::Real;
 use crate::transform::{Transform, Weighting};
 
 /// What `stage` found: the weighting after the tell, and how the CDF takes
@@ -287,7 +287,13 @@ impl Rlpf {
     }
 
     /// Applies a staged tell; nothing here can fail.
-    fn commit(&mut self, thetas: &[Real], rewards: &[Real], weights: Option<&[Real]>, staged: Staged) {
+    fn commit(
+        &mut self,
+        thetas: &[Real],
+        rewards: &[Real],
+        weights: Option<&[Real]>,
+        staged: Staged,
+    ) {
         self.weighting = staged.weighting;
         let d = self.dim();
         for (i, (theta, &r)) in thetas.chunks_exact(d).zip(rewards).enumerate() {
