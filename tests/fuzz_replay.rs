@@ -100,17 +100,22 @@ fn restore_sweep() {
 /// The checkpoint fixtures, one per format version, oldest first; the last
 /// is the version this build writes. Each `.bin` has a `.txt` of what a
 /// reader must find in it.
-const FIXTURES: [(u16, &str); 4] = [
+const FIXTURES: [(u16, &str); 5] = [
     (1, "tests/fixtures/checkpoint-v1"),
     (2, "tests/fixtures/checkpoint-v2"),
     (3, "tests/fixtures/checkpoint-v3"),
     (4, "tests/fixtures/checkpoint-v4"),
+    (5, "tests/fixtures/checkpoint-v5"),
 ];
 
-/// A checkpoint of the same run written by an f32 build (feature `f32`), at
-/// the format version it names: refused by f64 builds for its width, read by
-/// an f32 build of that version.
-const F32_FIXTURE: (u16, &str) = (4, "tests/fixtures/checkpoint-v4-f32");
+/// Checkpoints of the same run written by f32 builds (feature `f32`), one
+/// per format version since the feature, oldest first; the last is the
+/// version an f32 build writes. Refused by f64 builds for their width, read
+/// by an f32 build of their version, refused by a later one as older.
+const F32_FIXTURES: [(u16, &str); 2] = [
+    (4, "tests/fixtures/checkpoint-v4-f32"),
+    (5, "tests/fixtures/checkpoint-v5-f32"),
+];
 
 fn fixture_path(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(name)
@@ -181,21 +186,22 @@ fn fnv(xs: &[Real]) -> u64 {
 }
 
 /// Writes the fixture of the current format version. Run by hand when the
-/// version changes, after adding its entry to `FIXTURES`, as
-/// `cargo test --test fuzz_replay -- --ignored write_fixture`; keep the old
-/// files, so that refusing the old formats stays tested.
+/// version changes, after adding its entry to `FIXTURES` and `F32_FIXTURES`,
+/// as `cargo test --test fuzz_replay -- --ignored write_fixture` and again
+/// with `--features f32` for the f32 one; keep the old files, so that
+/// refusing the old formats stays tested.
 #[test]
 #[ignore]
 fn write_fixture() {
     let (version, stem) = if cfg!(feature = "f32") {
-        F32_FIXTURE
+        F32_FIXTURES[F32_FIXTURES.len() - 1]
     } else {
         FIXTURES[FIXTURES.len() - 1]
     };
     assert_eq!(
         version,
         rlpf::checkpoint::FORMAT_VERSION,
-        "add the new version to FIXTURES"
+        "add the new version to FIXTURES and F32_FIXTURES"
     );
     let opt = fixture_run();
     std::fs::write(fixture_path(&format!("{stem}.bin")), opt.to_bytes()).unwrap();
@@ -213,9 +219,14 @@ fn fixtures_are_read_exactly_or_refused_clearly() {
         rlpf::checkpoint::FORMAT_VERSION,
         "a new format version needs its fixture"
     );
-    for (version, stem) in FIXTURES.into_iter().chain([F32_FIXTURE]) {
+    assert_eq!(
+        F32_FIXTURES[F32_FIXTURES.len() - 1].0,
+        rlpf::checkpoint::FORMAT_VERSION,
+        "a new format version needs its f32 fixture"
+    );
+    for (version, stem) in FIXTURES.into_iter().chain(F32_FIXTURES) {
         let bytes = std::fs::read(fixture_path(&format!("{stem}.bin"))).unwrap();
-        let f32_file = stem == F32_FIXTURE.1;
+        let f32_file = F32_FIXTURES.iter().any(|&(_, s)| s == stem);
         assert_eq!(&bytes[..4], if f32_file { b"RLPS" } else { b"RLPF" });
         assert_eq!(u16::from_le_bytes([bytes[4], bytes[5]]), version, "{stem}");
         let result = Rlpf::from_bytes(&bytes);

@@ -52,14 +52,14 @@ macro_rules! require_f64 {
 
 #[cfg(not(feature = "f32"))]
 mod imp {
-    pub use libm::{exp, fabs, floor, fmod, log, pow, sqrt};
+    pub use libm::{exp, fabs, floor, fmax, fmin, fmod, log, pow, sqrt};
 }
 
 #[cfg(feature = "f32")]
 mod imp {
     pub use libm::{
-        expf as exp, fabsf as fabs, floorf as floor, fmodf as fmod, logf as log, powf as pow,
-        sqrtf as sqrt,
+        expf as exp, fabsf as fabs, floorf as floor, fmaxf as fmax, fminf as fmin, fmodf as fmod,
+        logf as log, powf as pow, sqrtf as sqrt,
     };
 }
 

@@ -189,11 +189,12 @@ impl Rlpf {
     }
 
     /// With [`Search::Lineages`]: lineages founded and retired so far, and
-    /// the step size σ (a fraction of the width) and tip reward (in the
-    /// caller's sense) of the best live ones, best first.
-    pub fn lineages(&self) -> Option<((u64, u64), Vec<(Real, Real)>)> {
+    /// the step size σ (a fraction of the width), population λ and tip
+    /// reward (in the caller's sense) of the best live one, the one that
+    /// exploitation samples.
+    pub fn lineages(&self) -> Option<((u64, u64), Option<(Real, u32, Real)>)> {
         self.lineages.as_ref().map(|l| {
-            let live = l.summary().map(|(s, r)| (s, self.user(r))).collect();
+            let live = l.summary().map(|(s, n, r)| (s, n, self.user(r)));
             (l.counts(), live)
         })
     }

@@ -37,7 +37,7 @@ use cortex_m::peripheral::SYST;
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hprintln};
 use embedded_alloc::LlffHeap;
-use rlpf::{Config, Real, Resampling, Rlpf, Variant};
+use rlpf::{Config, Real, Resampling, Rlpf, Search, Variant};
 
 /// The heap: 48 KiB of the STM32F405's 128 KiB SRAM.
 const HEAP_SIZE: usize = 48 * 1024;
@@ -235,6 +235,9 @@ fn new_optimizer(d: usize, capacity: usize) -> Rlpf {
         .expect("valid bounds")
         .seed(7)
         .n_explore(100)
+        // The particle search (the paper's), whose heap `heap_bound` derives;
+        // the default is the lineages.
+        .search(Search::Particles)
         .variant(Variant::Sir {
             resampling: Resampling::Systematic,
             ess_threshold: 0.5,
