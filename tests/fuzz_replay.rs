@@ -10,7 +10,7 @@ mod harness {
 
 use std::path::{Path, PathBuf};
 
-use rlpf::{Config, Error, Resampling, Rlpf, Variant};
+use rlpf::{Config, Error, Real, Resampling, Rlpf, Variant};
 
 fn corpus(target: &str) -> Vec<(PathBuf, Vec<u8>)> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -108,6 +108,15 @@ const FIXTURES: [(u16, &str); 5] = [
     (5, "tests/fixtures/checkpoint-v5"),
 ];
 
+/// Checkpoints of the same run written by f32 builds (feature `f32`), one
+/// per format version since the feature, oldest first; the last is the
+/// version an f32 build writes. Refused by f64 builds for their width, read
+/// by an f32 build of their version, refused by a later one as older.
+const F32_FIXTURES: [(u16, &str); 2] = [
+    (4, "tests/fixtures/checkpoint-v4-f32"),
+    (5, "tests/fixtures/checkpoint-v5-f32"),
+];
+
 fn fixture_path(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(name)
 }
@@ -130,7 +139,7 @@ fn fixture_run() -> Rlpf {
     for _ in 0..300 {
         opt.ask_into(&mut theta).unwrap();
         let r = 1000.0
-            - f64::min((theta[0] + 25.0).abs(), (theta[0] - 25.0).abs()).powi(2)
+            - Real::min((theta[0] + 25.0).abs(), (theta[0] - 25.0).abs()).powi(2)
             - theta[1].powi(2);
         opt.tell(&theta, r).unwrap();
     }
@@ -141,14 +150,14 @@ fn fixture_run() -> Rlpf {
 /// are the bits of the next 10 asks, which a build running the same
 /// algorithm must reproduce.
 fn facts(opt: &Rlpf) -> Vec<(String, String)> {
-    let bits = |xs: &[f64]| -> String {
+    let bits = |xs: &[Real]| -> String {
         xs.iter()
             .map(|x| format!("{:016x}", x.to_bits()))
             .collect::<Vec<_>>()
             .join(" ")
     };
     let (best_theta, best_reward) = opt.best().unwrap();
-    let rewards: Vec<f64> = (0..opt.len()).map(|i| opt.reward(i)).collect();
+    let rewards: Vec<Real> = (0..opt.len()).map(|i| opt.reward(i)).collect();
     let mut next = opt.clone();
     let mut asks = vec![0.0; 20];
     next.ask_batch_into(&mut asks, 10).unwrap();
@@ -171,23 +180,28 @@ fn facts(opt: &Rlpf) -> Vec<(String, String)> {
     .collect()
 }
 
-fn fnv(xs: &[f64]) -> u64 {
+fn fnv(xs: &[Real]) -> u64 {
     let bytes: Vec<u8> = xs.iter().flat_map(|x| x.to_le_bytes()).collect();
     harness::fnv1a(&bytes)
 }
 
 /// Writes the fixture of the current format version. Run by hand when the
-/// version changes, after adding its entry to `FIXTURES`, as
-/// `cargo test --test fuzz_replay -- --ignored write_fixture`; keep the old
-/// files, so that refusing the old formats stays tested.
+/// version changes, after adding its entry to `FIXTURES` and `F32_FIXTURES`,
+/// as `cargo test --test fuzz_replay -- --ignored write_fixture` and again
+/// with `--features f32` for the f32 one; keep the old files, so that
+/// refusing the old formats stays tested.
 #[test]
 #[ignore]
 fn write_fixture() {
-    let (version, stem) = FIXTURES[FIXTURES.len() - 1];
+    let (version, stem) = if cfg!(feature = "f32") {
+        F32_FIXTURES[F32_FIXTURES.len() - 1]
+    } else {
+        FIXTURES[FIXTURES.len() - 1]
+    };
     assert_eq!(
         version,
         rlpf::checkpoint::FORMAT_VERSION,
-        "add the new version to FIXTURES"
+        "add the new version to FIXTURES and F32_FIXTURES"
     );
     let opt = fixture_run();
     std::fs::write(fixture_path(&format!("{stem}.bin")), opt.to_bytes()).unwrap();
@@ -205,11 +219,28 @@ fn fixtures_are_read_exactly_or_refused_clearly() {
         rlpf::checkpoint::FORMAT_VERSION,
         "a new format version needs its fixture"
     );
-    for (version, stem) in FIXTURES {
+    assert_eq!(
+        F32_FIXTURES[F32_FIXTURES.len() - 1].0,
+        rlpf::checkpoint::FORMAT_VERSION,
+        "a new format version needs its f32 fixture"
+    );
+    for (version, stem) in FIXTURES.into_iter().chain(F32_FIXTURES) {
         let bytes = std::fs::read(fixture_path(&format!("{stem}.bin"))).unwrap();
-        assert_eq!(&bytes[..4], b"RLPF");
+        let f32_file = F32_FIXTURES.iter().any(|&(_, s)| s == stem);
+        assert_eq!(&bytes[..4], if f32_file { b"RLPS" } else { b"RLPF" });
         assert_eq!(u16::from_le_bytes([bytes[4], bytes[5]]), version, "{stem}");
         let result = Rlpf::from_bytes(&bytes);
+        if f32_file != cfg!(feature = "f32") {
+            // The other float width: refused, saying so, whatever the version.
+            let e = result.expect_err("a checkpoint of the other float width must be refused");
+            let other = if f32_file {
+                "of an f32 build"
+            } else {
+                "of an f64 build"
+            };
+            assert!(e.to_string().contains(other), "{stem}: {e}");
+            continue;
+        }
         if version != rlpf::checkpoint::FORMAT_VERSION {
             // An older format: refused, saying that the version is the reason.
             let e = result.expect_err("an old format version must be refused, not guessed at");

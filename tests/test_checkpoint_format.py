@@ -139,9 +139,19 @@ def test_older_fixtures_are_refused_by_version() -> None:
     older = [
         p
         for p in FIXTURES.glob("checkpoint-v*.bin")
-        if p.stem != f"checkpoint-v{rlpf.FORMAT_VERSION}"
+        if p.stem != f"checkpoint-v{rlpf.FORMAT_VERSION}" and not p.stem.endswith("-f32")
     ]
     assert older, "the fixture of at least one older version is kept"
     for path in older:
         with pytest.raises(ValueError, match="older format version"):
+            rlpf.RLPF.load(path)
+
+
+def test_f32_fixtures_are_refused_by_float_width() -> None:
+    # Checkpoints of a core built with the feature f32 (magic RLPS), whatever
+    # their version: the binding's core is f64.
+    f32 = sorted(FIXTURES.glob("checkpoint-v*-f32.bin"))
+    assert f32, "the f32 fixtures are kept"
+    for path in f32:
+        with pytest.raises(ValueError, match="of an f32 build"):
             rlpf.RLPF.load(path)

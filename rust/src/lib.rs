@@ -42,6 +42,8 @@
 #![cfg_attr(docsrs, feature(doc_cfg))]
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
+// The constants are written to f64's precision, and an f32 build rounds them once.
+#![cfg_attr(feature = "f32", allow(clippy::excessive_precision))]
 
 extern crate alloc;
 #[cfg(feature = "std")]
@@ -60,6 +62,7 @@ pub mod modes;
 pub mod niche;
 pub mod noise;
 pub mod particles;
+pub mod real;
 pub mod resample;
 pub mod rlpf;
 pub mod schedule;
@@ -73,6 +76,7 @@ pub use local_scale::NoiseScale;
 pub use modes::{MinReward, Mode};
 pub use noise::{Boundary, Noise, NoiseKind};
 pub use particles::{Particle, ParticleSet};
+pub use real::Real;
 pub use resample::Resampling;
 pub use rlpf::config;
 pub use rlpf::{Config, Rlpf, Variant, MAX_COUNT};

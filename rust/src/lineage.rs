@@ -64,6 +64,7 @@
 //! A⁻¹; mean and paths; the generation's steps and rewards), and two words
 //! per open ask.
 
+use crate::real::{self, Real};
 use alloc::collections::VecDeque;
 use alloc::vec::Vec;
 use rand::{Rng, RngExt};
@@ -91,28 +92,38 @@ pub enum Search {
 /// The most live lineages at once.
 pub const MAX_LIVE: usize = 64;
 /// The initial step size of the large regime, a fraction of each width.
-pub const SIGMA0: f64 = 0.2;
-/// A step below this fraction of the width retires the lineage.
-pub const TOL_X: f64 = 1e-12;
-/// A range of rewards below this fraction of the tip's is flat.
-pub const TOL_F: f64 = 1e-12;
-/// A covariance whose condition number exceeds this retires the lineage.
-pub const MAX_COND: f64 = 1e14;
+pub const SIGMA0: Real = 0.2;
+/// A step below this fraction of the width retires the lineage: 10⁻¹², or
+/// 10⁻⁶ with the feature `f32`, whose ulp is 1.2·10⁻⁷ of a value (10⁻¹² of
+/// the width is no step at all for a θ of the width's magnitude, and the run
+/// would retire only by the other rules); 10⁻⁶ is about ten ulps.
+pub const TOL_X: Real = if cfg!(feature = "f32") { 1e-6 } else { 1e-12 };
+/// A range of rewards below this fraction of the tip's is flat: 10⁻¹², or
+/// 10⁻⁶ (about ten ulps) with the feature `f32`, for the reason of [`TOL_X`].
+pub const TOL_F: Real = if cfg!(feature = "f32") { 1e-6 } else { 1e-12 };
+/// A covariance whose condition number exceeds this retires the lineage:
+/// 10¹⁴, or 10⁷ with the feature `f32`. In f64 (ε = 2.2·10⁻¹⁶) 10¹⁴ is far
+/// below 1/ε; in f32 (ε = 1.2·10⁻⁷) it is far beyond, where C's smallest
+/// axis is lost in the rounding of its largest and the factor fails, so
+/// f32 retires at about 1/ε = 8.4·10⁶ instead (axis ratios of 3·10³, not
+/// 10⁷). Lower would retire runs on problems conditioned that much as C
+/// learns their shape: 10⁶ stops one of the ellipsoid test's runs at 10⁻³.
+pub const MAX_COND: Real = if cfg!(feature = "f32") { 1e7 } else { 1e14 };
 /// The large regime doubles λ at most this many times (λ ≤ 256·λ0).
 pub const MAX_DOUBLINGS: u32 = 8;
 /// A lineage within this many of its steps of a better mode is a duplicate…
-pub const DUPLICATE_STEPS: f64 = 3.0;
+pub const DUPLICATE_STEPS: Real = 3.0;
 /// …once its step is below this fraction of the width.
-pub const DUPLICATE_SIGMA: f64 = 0.01;
+pub const DUPLICATE_SIGMA: Real = 0.01;
 /// The most open asks remembered, as in [`crate::local_scale::MAX_PENDING`].
 pub const MAX_PENDING: usize = 1 << 12;
 
 // σ beyond the box's width only folds steps back at the bounds.
-const MAX_SIGMA: f64 = 1.0;
+const MAX_SIGMA: Real = 1.0;
 
 /// The default population λ0 = 4 + ⌊3 ln d⌋.
 pub fn default_population(d: usize) -> u32 {
-    4 + (3.0 * libm::log(d.max(1) as f64)) as u32
+    4 + (3.0 * real::log(d.max(1) as Real)) as u32
 }
 
 /// One lineage: its tip and, once started, its CMA-ES.
@@ -120,9 +131,9 @@ pub fn default_population(d: usize) -> u32 {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct Lineage {
     id: u64,
-    tip: Vec<f64>,
+    tip: Vec<Real>,
     // In the internal, maximised sense.
-    reward: f64,
+    reward: Real,
     run: Option<Run>,
 }
 
@@ -130,30 +141,30 @@ pub(crate) struct Lineage {
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct Run {
-    mean: Vec<f64>,
-    sigma: f64,
+    mean: Vec<Real>,
+    sigma: Real,
     lambda: u32,
     large: bool,
     // C, row-major d×d; its lower Cholesky factor A and A⁻¹ are derived
     // from it (recomputed on restore, not stored).
-    c: Vec<f64>,
+    c: Vec<Real>,
     #[cfg_attr(feature = "serde", serde(skip))]
-    a: Vec<f64>,
+    a: Vec<Real>,
     #[cfg_attr(feature = "serde", serde(skip))]
-    a_inv: Vec<f64>,
-    p_sigma: Vec<f64>,
-    p_c: Vec<f64>,
+    a_inv: Vec<Real>,
+    p_sigma: Vec<Real>,
+    p_c: Vec<Real>,
     // The steps (d each) and rewards of the children told this generation,
     // and its children asked but not told yet.
-    ys: Vec<f64>,
-    rs: Vec<f64>,
+    ys: Vec<Real>,
+    rs: Vec<Real>,
     open: u64,
     generation: u64,
     // The best and the worst reward of each of the last generations, oldest
     // first.
-    history: VecDeque<f64>,
+    history: VecDeque<Real>,
     // The tip's reward at the last update, and generations since it rose.
-    last: f64,
+    last: Real,
     stalled: u64,
 }
 
@@ -176,9 +187,9 @@ pub(crate) struct Lineages {
     spent: [u64; 2],
     // The tips of the last lineages retired as converged (at most MAX_LIVE),
     // for the duplicate test.
-    done: VecDeque<(Vec<f64>, f64)>,
+    done: VecDeque<(Vec<Real>, Real)>,
     #[cfg_attr(feature = "serde", serde(skip))]
-    work: Vec<f64>,
+    work: Vec<Real>,
 }
 
 use crate::hash::theta_key as key;
@@ -209,14 +220,19 @@ impl Lineages {
     /// size σ (a fraction of the width; the σ of the large regime, for one
     /// not started), population λ, tip reward (internal sense) and the mean
     /// of its distribution (the tip, for one not started).
-    pub(crate) fn summary(&self) -> Option<(f64, u32, f64, &[f64])> {
+    pub(crate) fn summary(&self) -> Option<(Real, u32, Real, &[Real])> {
         self.best
             .or_else(|| self.ranked().first().copied())
             .map(|i| {
                 let l = &self.live[i];
                 match &l.run {
                     Some(run) => (run.sigma, run.lambda, l.reward, &run.mean[..]),
-                    None => (SIGMA0, default_population(l.tip.len()), l.reward, &l.tip[..]),
+                    None => (
+                        SIGMA0,
+                        default_population(l.tip.len()),
+                        l.reward,
+                        &l.tip[..],
+                    ),
                 }
             })
     }
@@ -245,7 +261,7 @@ impl Lineages {
     pub(crate) fn ask<R: Rng + ?Sized>(
         &mut self,
         rng: &mut R,
-        out: &mut [f64],
+        out: &mut [Real],
         bounds: &Bounds,
         boundary: Boundary,
     ) {
@@ -284,14 +300,14 @@ impl Lineages {
         let d = out.len();
         self.work.clear();
         for _ in 0..d {
-            let v: f64 = rng.sample(StandardNormal);
+            let v: Real = rng.sample(StandardNormal);
             self.work.push(v);
         }
         let lin = &self.live[pick];
         let Some(run) = &lin.run else { return };
         for j in 0..d {
             // A is lower triangular: row j needs z_0 … z_j.
-            let y: f64 = (0..=j).map(|k| run.a[j * d + k] * self.work[k]).sum();
+            let y: Real = (0..=j).map(|k| run.a[j * d + k] * self.work[k]).sum();
             let (lo, hi) = (bounds.low()[j], bounds.high()[j]);
             let mut x = run.mean[j] + run.sigma * bounds.width(j) * y;
             if !(x >= lo && x <= hi) {
@@ -322,7 +338,7 @@ impl Lineages {
 
     /// A new run at `tip` in the regime that has spent fewer trials (the
     /// first run in the large one, with λ0).
-    fn start<R: Rng + ?Sized>(&mut self, rng: &mut R, tip: &[f64]) -> Run {
+    fn start<R: Rng + ?Sized>(&mut self, rng: &mut R, tip: &[Real]) -> Run {
         let d = tip.len();
         let base = default_population(d);
         let large = self.started == 0 || self.spent[1] >= self.spent[0];
@@ -332,10 +348,10 @@ impl Lineages {
             }
             (base << self.doublings, SIGMA0)
         } else {
-            let u: f64 = rng.random();
-            let ratio = f64::from(base << self.doublings) / (2.0 * f64::from(base));
-            let lambda = (f64::from(base) * libm::pow(ratio, u * u)) as u32;
-            (lambda.max(2), SIGMA0 * libm::pow(10.0, -2.0 * u))
+            let u: Real = rng.random();
+            let ratio = (base << self.doublings) as Real / (2.0 * base as Real);
+            let lambda = (base as Real * real::pow(ratio, u * u)) as u32;
+            (lambda.max(2), SIGMA0 * real::pow(10.0, -2.0 * u))
         };
         self.started += 1;
         let mut eye = alloc::vec![0.0; d * d];
@@ -357,14 +373,14 @@ impl Lineages {
             open: 0,
             generation: 0,
             history: VecDeque::new(),
-            last: f64::NEG_INFINITY,
+            last: Real::NEG_INFINITY,
             stalled: 0,
         }
     }
 
     /// A told particle (θ, internal reward r): a child joins its lineage's
     /// generation, any other θ founds a lineage.
-    pub(crate) fn told(&mut self, theta: &[f64], r: f64, bounds: &Bounds) {
+    pub(crate) fn told(&mut self, theta: &[Real], r: Real, bounds: &Bounds) {
         let k = key(theta);
         let child = crate::hash::find_open(&self.pending, |p| p.0 == k)
             .and_then(|i| self.pending.remove(i))
@@ -391,7 +407,7 @@ impl Lineages {
         }
     }
 
-    fn found(&mut self, theta: &[f64], r: f64) {
+    fn found(&mut self, theta: &[Real], r: Real) {
         let lineage = Lineage {
             id: self.next_id,
             tip: theta.to_vec(),
@@ -408,7 +424,7 @@ impl Lineages {
                 .enumerate()
                 .min_by(|a, b| a.1.reward.total_cmp(&b.1.reward))
                 .map(|(i, l)| (i, l.reward))
-                .unwrap_or((0, f64::INFINITY));
+                .unwrap_or((0, Real::INFINITY));
             self.retired += 1;
             if r <= w {
                 return;
@@ -421,7 +437,7 @@ impl Lineages {
 
     /// A child of the started lineage `j` told: the tip, the generation and,
     /// once λ children are in, the update and the retirement tests.
-    fn update(&mut self, j: usize, theta: &[f64], r: f64, bounds: &Bounds) {
+    fn update(&mut self, j: usize, theta: &[Real], r: Real, bounds: &Bounds) {
         let d = theta.len();
         let lin = &mut self.live[j];
         let better = r > lin.reward;
@@ -437,15 +453,15 @@ impl Lineages {
         run.ys
             .extend((0..d).map(|k| (theta[k] - run.mean[k]) / (run.sigma * bounds.width(k))));
         let y = &mut run.ys[start..];
-        let length = libm::sqrt(
+        let length = real::sqrt(
             (0..d)
                 .map(|i| {
-                    let v: f64 = (0..=i).map(|k| run.a_inv[i * d + k] * y[k]).sum();
+                    let v: Real = (0..=i).map(|k| run.a_inv[i * d + k] * y[k]).sum();
                     v * v
                 })
                 .sum(),
         );
-        let cap = libm::sqrt(d as f64) + 2.0 * d as f64 / (d as f64 + 2.0);
+        let cap = real::sqrt(d as Real) + 2.0 * d as Real / (d as Real + 2.0);
         if length > cap {
             y.iter_mut().for_each(|v| *v *= cap / length);
         }
@@ -489,12 +505,12 @@ impl Lineages {
     /// Whether lineage `j`, with step length `step`, has come within
     /// [`DUPLICATE_STEPS`] steps of a converged mode's tip at least as good.
     /// Distances are in units of each width.
-    fn duplicate(&self, j: usize, step: f64, bounds: &Bounds) -> bool {
+    fn duplicate(&self, j: usize, step: Real, bounds: &Bounds) -> bool {
         let lin = &self.live[j];
         let reach = DUPLICATE_STEPS * step;
         self.done.iter().any(|(tip, r)| {
             *r >= lin.reward && {
-                let d2: f64 = tip
+                let d2: Real = tip
                     .iter()
                     .zip(&lin.tip)
                     .enumerate()
@@ -559,10 +575,10 @@ impl Lineages {
     /// in the one basin where the best founders crowd.
     fn founder<R: Rng + ?Sized>(&self, rng: &mut R) -> Option<usize> {
         let order = self.ranked();
-        let n = order.len() as f64;
-        let weight = |i: usize| libm::log(n + 0.5) - libm::log(i as f64 + 1.0);
-        let total: f64 = (0..order.len()).map(weight).sum();
-        let mut u = rng.random::<f64>() * total;
+        let n = order.len() as Real;
+        let weight = |i: usize| real::log(n + 0.5) - real::log(i as Real + 1.0);
+        let total: Real = (0..order.len()).map(weight).sum();
+        let mut u = rng.random::<Real>() * total;
         for (i, &k) in order.iter().enumerate() {
             u -= weight(i);
             if u < 0.0 {
@@ -594,7 +610,7 @@ impl Lineages {
         let d = bounds.dim();
         let mut copy = self.clone();
         copy.rank();
-        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        let finite = |v: &[Real]| v.iter().all(|x| x.is_finite());
         let base = default_population(d);
         copy.best == self.best
             && self.live.len() <= MAX_LIVE
@@ -632,7 +648,7 @@ impl Lineages {
                                 <= 2 * run.generation.min(flat_generations(d, run.lambda))
                             && run.history.len() % 2 == 0
                             && run.history.iter().all(|r| r.is_finite())
-                            && (run.generation == 0) == (run.last == f64::NEG_INFINITY)
+                            && (run.generation == 0) == (run.last == Real::NEG_INFINITY)
                             && run.last <= l.reward
                             && run.stalled <= run.generation
                     })
@@ -646,9 +662,9 @@ impl Lineages {
 }
 
 /// The smallest and the largest of `rs`.
-fn range(rs: impl IntoIterator<Item = f64>) -> (f64, f64) {
+fn range(rs: impl IntoIterator<Item = Real>) -> (Real, Real) {
     rs.into_iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), r| {
+        .fold((Real::INFINITY, Real::NEG_INFINITY), |(lo, hi), r| {
             (lo.min(r), hi.max(r))
         })
 }
@@ -661,38 +677,38 @@ fn flat_generations(d: usize, lambda: u32) -> u64 {
 impl Run {
     /// The largest standard deviation along an axis, σ·max √C_ii (a
     /// fraction of the width).
-    fn step(&self) -> f64 {
+    fn step(&self) -> Real {
         let d = self.mean.len();
-        self.sigma * libm::sqrt((0..d).map(|i| self.c[i * d + i]).fold(0.0, f64::max))
+        self.sigma * real::sqrt((0..d).map(|i| self.c[i * d + i]).fold(0.0, Real::max))
     }
 
     /// The update after a generation of λ told children (Hansen 2016, with
     /// its default constants; positive recombination weights). `tip` is the
     /// lineage's reward now.
-    fn generation(&mut self, work: &mut Vec<f64>, tip: f64, bounds: &Bounds) {
+    fn generation(&mut self, work: &mut Vec<Real>, tip: Real, bounds: &Bounds) {
         let d = self.mean.len();
         let lambda = self.rs.len();
-        let df = d as f64;
+        let df = d as Real;
         // Ranks, best first; ties by order of telling.
         let mut order: Vec<usize> = (0..lambda).collect();
         order.sort_by(|&a, &b| self.rs[b].total_cmp(&self.rs[a]).then(a.cmp(&b)));
         // Recombination weights (Hansen 2016, eq. 49–53): positive for the
         // better half, summing to 1; negative for the rest (active CMA),
         // scaled so that C stays positive definite.
-        let half = libm::log((lambda as f64 + 1.0) / 2.0);
-        let mut w: Vec<f64> = (0..lambda)
-            .map(|i| half - libm::log(i as f64 + 1.0))
+        let half = real::log((lambda as Real + 1.0) / 2.0);
+        let mut w: Vec<Real> = (0..lambda)
+            .map(|i| half - real::log(i as Real + 1.0))
             .collect();
         let mu = w.iter().filter(|&&v| v > 0.0).count().max(1);
         let (pos, neg) = w.split_at_mut(mu);
-        let sum = |v: &[f64]| v.iter().sum::<f64>();
-        let squares = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>();
+        let sum = |v: &[Real]| v.iter().sum::<Real>();
+        let squares = |v: &[Real]| v.iter().map(|x| x * x).sum::<Real>();
         let mueff = sum(pos) * sum(pos) / squares(pos);
         let cs = (mueff + 2.0) / (df + mueff + 5.0);
-        let ds = 1.0 + 2.0 * libm::fmax(0.0, libm::sqrt((mueff - 1.0) / (df + 1.0)) - 1.0) + cs;
+        let ds = 1.0 + 2.0 * real::fmax(0.0, real::sqrt((mueff - 1.0) / (df + 1.0)) - 1.0) + cs;
         let cc = (4.0 + mueff / df) / (df + 4.0 + 2.0 * mueff / df);
         let c1 = 2.0 / ((df + 1.3) * (df + 1.3) + mueff);
-        let cmu = libm::fmin(
+        let cmu = real::fmin(
             1.0 - c1,
             2.0 * (mueff - 2.0 + 1.0 / mueff) / ((df + 2.0) * (df + 2.0) + mueff),
         );
@@ -701,14 +717,14 @@ impl Run {
         let lost = -sum(neg);
         if lost > 0.0 {
             let mueff_neg = lost * lost / squares(neg);
-            let alpha = libm::fmin(
-                libm::fmin(1.0 + c1 / cmu, 1.0 + 2.0 * mueff_neg / (mueff + 2.0)),
+            let alpha = real::fmin(
+                real::fmin(1.0 + c1 / cmu, 1.0 + 2.0 * mueff_neg / (mueff + 2.0)),
                 (1.0 - c1 - cmu) / (df * cmu),
             );
             neg.iter_mut().for_each(|v| *v *= alpha / lost);
         }
         let sum_w = sum(&w);
-        let chi = libm::sqrt(df) * (1.0 - 1.0 / (4.0 * df) + 1.0 / (21.0 * df * df));
+        let chi = real::sqrt(df) * (1.0 - 1.0 / (4.0 * df) + 1.0 / (21.0 * df * df));
         // y_w, the weighted mean step; the mean moves by σ·y_w.
         work.clear();
         work.resize(2 * d, 0.0);
@@ -721,16 +737,16 @@ impl Run {
         for j in 0..d {
             white[j] = (0..=j).map(|k| self.a_inv[j * d + k] * yw[k]).sum();
         }
-        let gs = libm::sqrt(cs * (2.0 - cs) * mueff);
+        let gs = real::sqrt(cs * (2.0 - cs) * mueff);
         for j in 0..d {
             self.p_sigma[j] = (1.0 - cs) * self.p_sigma[j] + gs * white[j];
         }
-        let ps: f64 = libm::sqrt(self.p_sigma.iter().map(|v| v * v).sum());
-        let g = self.generation as f64 + 1.0;
+        let ps: Real = real::sqrt(self.p_sigma.iter().map(|v| v * v).sum());
+        let g = self.generation as Real + 1.0;
         let hsig =
-            ps / libm::sqrt(1.0 - libm::pow(1.0 - cs, 2.0 * g)) < (1.4 + 2.0 / (df + 1.0)) * chi;
+            ps / real::sqrt(1.0 - real::pow(1.0 - cs, 2.0 * g)) < (1.4 + 2.0 / (df + 1.0)) * chi;
         let gc = if hsig {
-            libm::sqrt(cc * (2.0 - cc) * mueff)
+            real::sqrt(cc * (2.0 - cc) * mueff)
         } else {
             0.0
         };
@@ -741,9 +757,9 @@ impl Run {
         // A negative weight acts on the step's direction only: w·d/‖A⁻¹y‖².
         for (i, &k) in order.iter().enumerate().skip(mu) {
             let y = &self.ys[k * d..(k + 1) * d];
-            let n2: f64 = (0..d)
+            let n2: Real = (0..d)
                 .map(|j| {
-                    let v: f64 = (0..=j).map(|m| self.a_inv[j * d + m] * y[m]).sum();
+                    let v: Real = (0..=j).map(|m| self.a_inv[j * d + m] * y[m]).sum();
                     v * v
                 })
                 .sum();
@@ -752,7 +768,7 @@ impl Run {
         // Rank-one and rank-λ; the lower triangle, mirrored.
         for i in 0..d {
             for k in 0..=i {
-                let rank_mu: f64 = order
+                let rank_mu: Real = order
                     .iter()
                     .enumerate()
                     .map(|(m, &s)| w[m] * self.ys[s * d + i] * self.ys[s * d + k])
@@ -768,8 +784,8 @@ impl Run {
             let (lo, hi) = (bounds.low()[j], bounds.high()[j]);
             self.mean[j] = (self.mean[j] + self.sigma * bounds.width(j) * yw[j]).clamp(lo, hi);
         }
-        self.sigma = libm::fmin(
-            self.sigma * libm::exp(libm::fmin(1.0, cs / ds * (ps / chi - 1.0))),
+        self.sigma = real::fmin(
+            self.sigma * real::exp(real::fmin(1.0, cs / ds * (ps / chi - 1.0))),
             MAX_SIGMA,
         );
         // A factor of the new C; if rounding left it without one, the old
@@ -795,7 +811,7 @@ impl Run {
             self.history.drain(..2);
         }
         self.history.extend([hi, lo]);
-        if self.generation > 0 && tip - self.last > TOL_F * libm::fabs(self.last) {
+        if self.generation > 0 && tip - self.last > TOL_F * real::fabs(self.last) {
             self.stalled = 0;
         } else if self.generation > 0 {
             self.stalled += 1;
@@ -808,15 +824,15 @@ impl Run {
     }
 
     /// Whether the run is done: collapsed, flat, ill-conditioned or stalled.
-    fn finished(&self, d: usize, tip: f64) -> bool {
+    fn finished(&self, d: usize, tip: Real) -> bool {
         let flat = self.history.len() as u64 == 2 * flat_generations(d, self.lambda) && {
             let (lo, hi) = range(self.history.iter().copied());
-            hi - lo <= TOL_F * libm::fabs(tip)
+            hi - lo <= TOL_F * real::fabs(tip)
         };
-        let diag_max = (0..d).map(|i| self.c[i * d + i]).fold(0.0, f64::max);
+        let diag_max = (0..d).map(|i| self.c[i * d + i]).fold(0.0, Real::max);
         let pivot_min = (0..d)
             .map(|i| self.a[i * d + i] * self.a[i * d + i])
-            .fold(f64::INFINITY, f64::min);
+            .fold(Real::INFINITY, Real::min);
         self.step() < TOL_X
             || flat
             || diag_max > MAX_COND * pivot_min
@@ -826,17 +842,17 @@ impl Run {
 
 /// The lower Cholesky factor A of the symmetric C (C = AAᵀ) and A⁻¹, both
 /// row-major d×d; false if C is not positive definite to rounding.
-fn cholesky(c: &[f64], a: &mut [f64], a_inv: &mut [f64]) -> bool {
-    let d = libm::sqrt(c.len() as f64) as usize;
+fn cholesky(c: &[Real], a: &mut [Real], a_inv: &mut [Real]) -> bool {
+    let d = real::sqrt(c.len() as Real) as usize;
     a.iter_mut().for_each(|v| *v = 0.0);
     for i in 0..d {
         for k in 0..=i {
-            let s: f64 = c[i * d + k] - (0..k).map(|m| a[i * d + m] * a[k * d + m]).sum::<f64>();
+            let s: Real = c[i * d + k] - (0..k).map(|m| a[i * d + m] * a[k * d + m]).sum::<Real>();
             if i == k {
                 if !(s > 0.0 && s.is_finite()) {
                     return false;
                 }
-                a[i * d + i] = libm::sqrt(s);
+                a[i * d + i] = real::sqrt(s);
             } else {
                 a[i * d + k] = s / a[k * d + k];
             }
@@ -846,7 +862,7 @@ fn cholesky(c: &[f64], a: &mut [f64], a_inv: &mut [f64]) -> bool {
     a_inv.iter_mut().for_each(|v| *v = 0.0);
     for col in 0..d {
         for i in col..d {
-            let s: f64 = (col..i).map(|m| a[i * d + m] * a_inv[m * d + col]).sum();
+            let s: Real = (col..i).map(|m| a[i * d + m] * a_inv[m * d + col]).sum();
             let e = if i == col { 1.0 } else { 0.0 };
             a_inv[i * d + col] = (e - s) / a[i * d + i];
         }
@@ -857,6 +873,7 @@ fn cholesky(c: &[f64], a: &mut [f64], a_inv: &mut [f64]) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::real::tol;
     use rand::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -864,12 +881,12 @@ mod tests {
         ls: &mut Lineages,
         rng: &mut Xoshiro256PlusPlus,
         b: &Bounds,
-        f: impl Fn(&[f64]) -> f64,
+        f: impl Fn(&[Real]) -> Real,
         batch: usize,
         trials: usize,
-    ) -> f64 {
+    ) -> Real {
         let d = b.dim();
-        let mut best = f64::NEG_INFINITY;
+        let mut best = Real::NEG_INFINITY;
         let mut xs = alloc::vec![0.0; batch * d];
         for _ in 0..trials / batch {
             if !ls.can_exploit() {
@@ -908,21 +925,21 @@ mod tests {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
         let d = 6;
         // C = MMᵀ + I for a random M: symmetric positive definite.
-        let m: Vec<f64> = (0..d * d).map(|_| rng.sample(StandardNormal)).collect();
-        let c: Vec<f64> = (0..d * d)
+        let m: Vec<Real> = (0..d * d).map(|_| rng.sample(StandardNormal)).collect();
+        let c: Vec<Real> = (0..d * d)
             .map(|ik| {
                 let (i, k) = (ik / d, ik % d);
-                (0..d).map(|j| m[i * d + j] * m[k * d + j]).sum::<f64>() + f64::from(i == k)
+                (0..d).map(|j| m[i * d + j] * m[k * d + j]).sum::<Real>() + Real::from(i == k)
             })
             .collect();
         let (mut a, mut a_inv) = (alloc::vec![0.0; d * d], alloc::vec![0.0; d * d]);
         assert!(cholesky(&c, &mut a, &mut a_inv));
         for i in 0..d {
             for k in 0..d {
-                let aat: f64 = (0..d).map(|j| a[i * d + j] * a[k * d + j]).sum();
-                let inv: f64 = (0..d).map(|j| a[i * d + j] * a_inv[j * d + k]).sum();
-                assert!((aat - c[i * d + k]).abs() < 1e-12, "{i} {k}");
-                assert!((inv - f64::from(i == k)).abs() < 1e-12, "{i} {k}");
+                let aat: Real = (0..d).map(|j| a[i * d + j] * a[k * d + j]).sum();
+                let inv: Real = (0..d).map(|j| a[i * d + j] * a_inv[j * d + k]).sum();
+                assert!((aat - c[i * d + k]).abs() < tol(1e-12), "{i} {k}");
+                assert!((inv - Real::from(i == k)).abs() < tol(1e-12), "{i} {k}");
                 if k > i {
                     assert_eq!((a[i * d + k], a_inv[i * d + k]), (0.0, 0.0));
                 }
@@ -942,11 +959,11 @@ mod tests {
         // trial per ask and for batches of 7 (a generation of 7 or more).
         let d = 4;
         let b = Bounds::new(&[(-5.0, 5.0); 4]).unwrap();
-        let f = |t: &[f64]| {
+        let f = |t: &[Real]| {
             let u = [t[0] + t[1], t[0] - t[1], t[2] + t[3], t[2] - t[3]];
             -(0..d)
-                .map(|i| libm::pow(10.0, 6.0 * i as f64 / 3.0) * u[i] * u[i])
-                .sum::<f64>()
+                .map(|i| real::pow(10.0, 6.0 * i as Real / 3.0) * u[i] * u[i])
+                .sum::<Real>()
         };
         for batch in [1, 7] {
             for seed in 0..5 {
@@ -955,7 +972,10 @@ mod tests {
                 let start = [4.0, -3.0, 2.0, 4.5];
                 ls.told(&start, f(&start), &b);
                 let best = run(&mut ls, &mut rng, &b, f, batch, 10_000);
-                assert!(best > -1e-10, "batch {batch}, seed {seed}: best {best}");
+                // f32 stops a little short of f64 (its tolerances are
+                // 1e-6): within 1e-9 for these seeds.
+                let goal = if cfg!(feature = "f32") { -1e-8 } else { -1e-10 };
+                assert!(best > goal, "batch {batch}, seed {seed}: best {best}");
             }
         }
     }
@@ -989,7 +1009,7 @@ mod tests {
         let mut starts = Vec::new();
         let mut x = [0.0; 3];
         for i in 0..8 {
-            ls.told(&[0.1 * f64::from(i), 0.5, 0.5], 0.0, &b);
+            ls.told(&[0.1 * i as Real, 0.5, 0.5], 0.0, &b);
             while ls.can_exploit() {
                 ls.ask(&mut rng, &mut x, &b, Boundary::Reflect);
                 let fresh = |r: &Run| r.generation == 0 && r.open == 1 && r.rs.is_empty();
@@ -1025,7 +1045,8 @@ mod tests {
         }
         // None runs yet; the summary shows the best founder as it would start.
         assert_eq!(ls.best, None);
-        assert_eq!(ls.summary(), Some((SIGMA0, default_population(1), 3.0)));
+        let tip: &[Real] = &[0.5];
+        assert_eq!(ls.summary(), Some((SIGMA0, default_population(1), 3.0, tip)));
         // Over many first asks, each founder starts in proportion to the
         // log-rank weight of its tip: ln 3.5 − ln i for ranks i = 1, 2, 3.
         let mut counts = [0u32; 3];
@@ -1039,11 +1060,11 @@ mod tests {
             assert_eq!(copy.best, Some(started[0]));
             counts[started[0]] += 1;
         }
-        let w = |i: f64| libm::log(3.5) - libm::log(i);
+        let w = |i: Real| real::log(3.5) - real::log(i);
         let total = w(1.0) + w(2.0) + w(3.0);
         // Founder 1 has the best tip, founder 2 the second, founder 0 the third.
         for (k, rank) in [(1, 1.0), (2, 2.0), (0, 3.0)] {
-            let share = f64::from(counts[k]) / 3000.0;
+            let share = counts[k] as Real / 3000.0;
             assert!((share - w(rank) / total).abs() < 0.03, "{k}: {share}");
         }
     }

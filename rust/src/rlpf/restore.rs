@@ -3,6 +3,7 @@
 //! continues as the state it claims to be or is refused with
 //! [`Error::Decode`] saying which invariant failed.
 
+use crate::real::{self, Real};
 use alloc::vec::Vec;
 
 use super::{config::Variant, Rlpf, MAX_COUNT};
@@ -162,10 +163,10 @@ impl Rlpf {
                 return bad("a weight is not finite and >= 0");
             }
             let (hi, lo) = (prefix[i], if i == 0 { 0.0 } else { prefix[i - 1] });
-            let gap = libm::fabs((hi - lo) - (w - c));
+            let gap = real::fabs((hi - lo) - (w - c));
             let tolerance = 8.0
-                * f64::EPSILON
-                * (libm::fabs(hi) + libm::fabs(lo) + libm::fabs(w) + libm::fabs(c));
+                * Real::EPSILON
+                * (real::fabs(hi) + real::fabs(lo) + real::fabs(w) + real::fabs(c));
             if gap.is_nan() || gap > tolerance {
                 return bad("the CDF does not match the weights");
             }
@@ -392,7 +393,7 @@ mod tests {
                     let back = forged(&opt, |s| {
                         let w = s.weighting;
                         let c = s.cdf.offset() + shift;
-                        let values: Vec<f64> = (0..s.len())
+                        let values: Vec<Real> = (0..s.len())
                             .map(|i| {
                                 super::super::shared(w.stored(s.weighted()[i]), s.crowding(i))
                                     - shift
@@ -416,7 +417,9 @@ mod tests {
             sir(cfg().transform(Transform::Shift)),
         ] {
             let opt = run(c, 200);
-            for delta in [1e-9, 0.5, -3.0] {
+            // The smallest of them is a few hundred ulps of the reference.
+            let small: Real = if cfg!(feature = "f32") { 1e-3 } else { 1e-9 };
+            for delta in [small, 0.5, -3.0] {
                 let r = forged(&opt, |s| {
                     *s.weighting.count_and_reference_mut().1 += delta;
                     // The prefix sums and the offset made to match it.
@@ -469,13 +472,12 @@ mod tests {
         let opt = run(cfg(), 200);
         let best = |s: &mut Rlpf| s.best.as_mut().unwrap().clone();
         assert!(refused(
-            forged(&opt, |s| s.best.as_mut().unwrap().reward = 1e300)
+            forged(&opt, |s| s.best.as_mut().unwrap().reward = Real::MAX / 2.0)
         ));
-        assert!(refused(forged(&opt, |s| s
-            .best
-            .as_mut()
-            .unwrap()
-            .reward -= 1e-9)));
+        assert!(refused(forged(&opt, |s| {
+            let b = s.best.as_mut().unwrap();
+            b.reward = b.reward.next_down(); // one ulp below
+        })));
         // The reward of the best, the θ of another particle.
         assert!(refused(forged(&opt, |s| {
             let t = s.particles.theta(3).to_vec();
@@ -491,7 +493,7 @@ mod tests {
             .rewards()
             .iter()
             .copied()
-            .fold(f64::MIN, f64::max);
+            .fold(Real::MIN, Real::max);
         assert!(refused(
             forged(&opt, |s| s.best.as_mut().unwrap().reward = top - 1e-6)
         ));
@@ -625,18 +627,23 @@ mod tests {
                 let mut rows = [0.0; 8];
                 for step in 0..150 {
                     opt.ask_batch_into(&mut rows, 4).unwrap();
-                    let r: Vec<f64> = rows
+                    let r: Vec<Real> = rows
                         .chunks(2)
                         .map(|x| match t {
                             Transform::Identity => 1.0 + x[0] * x[0],
-                            _ => (step as f64).sin() * 1e3 * x[1] - x[0] * 7.0,
+                            _ => (step as Real).sin() * 1e3 * x[1] - x[0] * 7.0,
                         })
                         .collect();
                     opt.tell_batch(&rows, &r).unwrap();
                     let mut again = opt.clone();
                     again.rederive();
+                    #[allow(clippy::useless_conversion)] // from u32 for f32
                     let bits = |o: &Rlpf| -> Vec<u64> {
-                        o.cdf.prefix_sums().iter().map(|p| p.to_bits()).collect()
+                        o.cdf
+                            .prefix_sums()
+                            .iter()
+                            .map(|p| u64::from(p.to_bits()))
+                            .collect()
                     };
                     assert_eq!(bits(&again), bits(&opt), "{k} {seed} {step}");
                     assert_eq!(again, opt, "{k} {seed} {step}");
