@@ -111,3 +111,18 @@ def test_the_paper_preset_is_the_paper_configuration() -> None:
         a.tell(x, r)
         b.tell(y, r)
     assert a.to_bytes() == b.to_bytes()
+
+
+def test_noisy_rewards_do_not_trap_the_search_on_a_lucky_draw() -> None:
+    # Every reward carries noise of standard deviation 1, far above the cost of every θ
+    # within 1 of the optimum. A search that kept a lucky draw as its parent would stop
+    # there; the lineages rank whole generations, so the best draw's true cost stays
+    # small (0.06-0.77 on seeds 0-9 after 3000 trials; the noise alone is 1).
+    for seed in range(10):
+        rng = np.random.default_rng(100 + seed)
+        opt = rlpf.RLPF([[-5.0, 5.0]] * 5, seed=seed, maximize=False)
+        for _ in range(300):
+            x = opt.ask(10)
+            opt.tell(x, sphere(x) + rng.standard_normal(10))
+        assert opt.best is not None
+        assert float(sphere(opt.best[0])) < 1.0, seed

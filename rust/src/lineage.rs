@@ -385,8 +385,13 @@ impl Lineages {
         let child = crate::hash::find_open(&self.pending, |p| p.0 == k)
             .and_then(|i| self.pending.remove(i))
             .and_then(|(_, id, g)| {
-                self.close(id, g);
-                self.live.iter().position(|l| l.id == id && l.run.is_some())
+                let j = self.index(id).filter(|&j| self.live[j].run.is_some());
+                if let Some(run) = j.and_then(|j| self.live[j].run.as_mut()) {
+                    if run.generation == g {
+                        run.open = run.open.saturating_sub(1);
+                    }
+                }
+                j
             });
         match child {
             Some(j) => self.update(j, theta, r, bounds),
@@ -397,13 +402,20 @@ impl Lineages {
     /// An ask of lineage `id` in generation `g` is no longer open.
     fn close(&mut self, id: u64, g: u64) {
         if let Some(run) = self
-            .live
-            .iter_mut()
-            .find(|l| l.id == id)
-            .and_then(|l| l.run.as_mut())
+            .index(id)
+            .and_then(|j| self.live[j].run.as_mut())
             .filter(|run| run.generation == g)
         {
             run.open = run.open.saturating_sub(1);
+        }
+    }
+
+    /// The position in `live` of lineage `id`: the running one first (the
+    /// lineage of nearly every child), then a scan.
+    fn index(&self, id: u64) -> Option<usize> {
+        match self.best {
+            Some(b) if self.live[b].id == id => Some(b),
+            _ => self.live.iter().position(|l| l.id == id),
         }
     }
 
@@ -790,11 +802,12 @@ impl Run {
         );
         // A factor of the new C; if rounding left it without one, the old
         // shape stays (C is reset to A·Aᵀ).
-        let mut a = alloc::vec![0.0; d * d];
-        let mut a_inv = alloc::vec![0.0; d * d];
-        if cholesky(&self.c, &mut a, &mut a_inv) {
-            self.a = a;
-            self.a_inv = a_inv;
+        // (In the work buffer, so a generation allocates no d×d matrix.)
+        work.resize(2 * d * d, 0.0);
+        let (a, a_inv) = work.split_at_mut(d * d);
+        if cholesky(&self.c, a, a_inv) {
+            self.a.copy_from_slice(a);
+            self.a_inv.copy_from_slice(a_inv);
         } else {
             for i in 0..d {
                 for k in 0..d {
@@ -1046,7 +1059,10 @@ mod tests {
         // None runs yet; the summary shows the best founder as it would start.
         assert_eq!(ls.best, None);
         let tip: &[Real] = &[0.5];
-        assert_eq!(ls.summary(), Some((SIGMA0, default_population(1), 3.0, tip)));
+        assert_eq!(
+            ls.summary(),
+            Some((SIGMA0, default_population(1), 3.0, tip))
+        );
         // Over many first asks, each founder starts in proportion to the
         // log-rank weight of its tip: ln 3.5 − ln i for ranks i = 1, 2, 3.
         let mut counts = [0u32; 3];
