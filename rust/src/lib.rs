@@ -20,7 +20,7 @@
 //! | g, line 11 | [`transform`]; sharing within niches in [`niche`] |
 //! | h and h⁻¹, lines 10–17 | [`cdf`] |
 //! | ε_n, lines 18–19 | [`noise`]; a per-particle scale in [`local_scale`] |
-//! | lines 14–19 with a (1+1)-CMA-ES per mode | [`lineage`] |
+//! | lines 14–19 with a CMA-ES per lineage (the default search) | [`lineage`] |
 //! | SIR resampling, section 5 | [`resample`] |
 //! | the loop, ask/tell | [`rlpf`](crate::rlpf) |
 //! | the distinct optima found | [`modes`] |
