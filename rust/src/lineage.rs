@@ -65,6 +65,7 @@
 //! per open ask.
 
 use crate::real::{self, Real};
+use alloc::boxed::Box;
 use alloc::collections::VecDeque;
 use alloc::vec::Vec;
 use rand::{Rng, RngExt};
@@ -134,7 +135,8 @@ pub(crate) struct Lineage {
     tip: Vec<Real>,
     // In the internal, maximised sense.
     reward: Real,
-    run: Option<Run>,
+    // Boxed: a waiting founder costs its tip and three words, not a run.
+    run: Option<Box<Run>>,
 }
 
 /// A (μ/μ_w, λ)-CMA-ES in the coordinates θ/width.
@@ -561,7 +563,7 @@ impl Lineages {
         let tip = core::mem::take(&mut self.live[f].tip);
         let run = self.start(rng, &tip);
         self.live[f].tip = tip;
-        self.live[f].run = Some(run);
+        self.live[f].run = Some(Box::new(run));
         self.rank();
         f
     }
@@ -1026,7 +1028,7 @@ mod tests {
             while ls.can_exploit() {
                 ls.ask(&mut rng, &mut x, &b, Boundary::Reflect);
                 let fresh = |r: &Run| r.generation == 0 && r.open == 1 && r.rs.is_empty();
-                if ls.live.len() == 1 && ls.live[0].run.as_ref().is_some_and(fresh) {
+                if ls.live.len() == 1 && ls.live[0].run.as_deref().is_some_and(fresh) {
                     let r = ls.live[0].run.as_ref().unwrap();
                     starts.push((r.large, r.lambda, r.sigma));
                 }
