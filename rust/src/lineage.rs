@@ -464,8 +464,15 @@ impl Lineages {
         self.spent[usize::from(!run.large)] += 1;
         // The step from the mean now, clipped in C's metric (see the module).
         let start = run.ys.len();
-        run.ys
-            .extend((0..d).map(|k| (theta[k] - run.mean[k]) / (run.sigma * bounds.width(k))));
+        // A step below what σ·width resolves (a box of subnormal width) is none.
+        run.ys.extend((0..d).map(|k| {
+            let y = (theta[k] - run.mean[k]) / (run.sigma * bounds.width(k));
+            if y.is_finite() {
+                y
+            } else {
+                0.0
+            }
+        }));
         let y = &mut run.ys[start..];
         let length = real::sqrt(
             (0..d)

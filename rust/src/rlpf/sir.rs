@@ -58,7 +58,13 @@ impl Rlpf {
         let mut indices = core::mem::take(&mut self.scratch.indices);
         indices.clear();
         scheme.draw(&self.cdf, m, &mut self.rng, &mut indices);
-        let mean = self.cdf.total() / m as Real;
+        let mut mean = self.cdf.total() / m as Real;
+        // Summed m times, as the rebuilt CDF sums it, the mean can round past
+        // the largest float when the total is within a few ulps of it: take
+        // the largest mean whose m copies sum finitely.
+        while mean > 0.0 && !core::iter::repeat_n(mean, m).sum::<Real>().is_finite() {
+            mean = mean.next_down();
+        }
         let mut spare = self
             .scratch
             .particles
