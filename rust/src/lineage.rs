@@ -224,7 +224,7 @@ impl Lineages {
     /// of its distribution (the tip, for one not started).
     pub(crate) fn summary(&self) -> Option<(Real, u32, Real, &[Real])> {
         self.best
-            .or_else(|| self.ranked().first().copied())
+            .or_else(|| self.best_where(|l| l.run.is_none()))
             .map(|i| {
                 let l = &self.live[i];
                 match &l.run {
@@ -250,11 +250,21 @@ impl Lineages {
         let mut order: Vec<usize> = (0..self.live.len())
             .filter(|&i| self.live[i].run.is_none())
             .collect();
-        order.sort_by(|&a, &b| {
-            let (x, y) = (&self.live[a], &self.live[b]);
-            y.reward.total_cmp(&x.reward).then(x.id.cmp(&y.id))
-        });
+        order.sort_by(|&a, &b| self.by_tip(a, b));
         order
+    }
+
+    /// The order of the tips: the better first, ties to the older lineage.
+    fn by_tip(&self, a: usize, b: usize) -> core::cmp::Ordering {
+        let (x, y) = (&self.live[a], &self.live[b]);
+        y.reward.total_cmp(&x.reward).then(x.id.cmp(&y.id))
+    }
+
+    /// The live lineage with the best tip among those `keep` accepts.
+    fn best_where(&self, keep: impl Fn(&Lineage) -> bool) -> Option<usize> {
+        (0..self.live.len())
+            .filter(|&i| keep(&self.live[i]))
+            .min_by(|&a, &b| self.by_tip(a, b))
     }
 
     /// Lines 14–19 with lineages: writes a sample of the best lineage's
@@ -309,7 +319,7 @@ impl Lineages {
         let Some(run) = &lin.run else { return };
         for j in 0..d {
             // A is lower triangular: row j needs z_0 … z_j.
-            let y: Real = (0..=j).map(|k| run.a[j * d + k] * self.work[k]).sum();
+            let y = lower_row(&run.a, j, &self.work);
             let (lo, hi) = (bounds.low()[j], bounds.high()[j]);
             let mut x = run.mean[j] + run.sigma * bounds.width(j) * y;
             if !(x >= lo && x <= hi) {
@@ -386,30 +396,22 @@ impl Lineages {
         let k = key(theta);
         let child = crate::hash::find_open(&self.pending, |p| p.0 == k)
             .and_then(|i| self.pending.remove(i))
-            .and_then(|(_, id, g)| {
-                let j = self.index(id).filter(|&j| self.live[j].run.is_some());
-                if let Some(run) = j.and_then(|j| self.live[j].run.as_mut()) {
-                    if run.generation == g {
-                        run.open = run.open.saturating_sub(1);
-                    }
-                }
-                j
-            });
+            .and_then(|(_, id, g)| self.close(id, g))
+            .filter(|&j| self.live[j].run.is_some());
         match child {
             Some(j) => self.update(j, theta, r, bounds),
             None => self.found(theta, r),
         }
     }
 
-    /// An ask of lineage `id` in generation `g` is no longer open.
-    fn close(&mut self, id: u64, g: u64) {
-        if let Some(run) = self
-            .index(id)
-            .and_then(|j| self.live[j].run.as_mut())
-            .filter(|run| run.generation == g)
-        {
+    /// An ask of lineage `id` in generation `g` is no longer open; the
+    /// lineage's position in `live`, if it is still live.
+    fn close(&mut self, id: u64, g: u64) -> Option<usize> {
+        let j = self.index(id)?;
+        if let Some(run) = self.live[j].run.as_mut().filter(|r| r.generation == g) {
             run.open = run.open.saturating_sub(1);
         }
+        Some(j)
     }
 
     /// The position in `live` of lineage `id`: the running one first (the
@@ -474,14 +476,7 @@ impl Lineages {
             }
         }));
         let y = &mut run.ys[start..];
-        let length = real::sqrt(
-            (0..d)
-                .map(|i| {
-                    let v: Real = (0..=i).map(|k| run.a_inv[i * d + k] * y[k]).sum();
-                    v * v
-                })
-                .sum(),
-        );
+        let length = real::sqrt(lower_norm2(&run.a_inv, y));
         let cap = real::sqrt(d as Real) + 2.0 * d as Real / (d as Real + 2.0);
         if length > cap {
             y.iter_mut().for_each(|v| *v *= cap / length);
@@ -548,21 +543,11 @@ impl Lineages {
     /// A running lineage with room in its generation (fewer than 2λ told or
     /// out), the best tip first.
     fn with_room(&self) -> Option<usize> {
-        (0..self.live.len())
-            .filter(|&i| {
-                self.live[i]
-                    .run
-                    .as_ref()
-                    .is_some_and(|r| r.rs.len() as u64 + r.open < 2 * u64::from(r.lambda))
-            })
-            .reduce(|a, b| {
-                let (x, y) = (&self.live[a], &self.live[b]);
-                if y.reward > x.reward || y.reward == x.reward && y.id < x.id {
-                    b
-                } else {
-                    a
-                }
-            })
+        self.best_where(|l| {
+            l.run
+                .as_ref()
+                .is_some_and(|r| r.rs.len() as u64 + r.open < 2 * u64::from(r.lambda))
+        })
     }
 
     /// Starts the waiting lineage `f`; returns it.
@@ -578,16 +563,7 @@ impl Lineages {
     /// The running lineage with the best tip (ties: the older), None while
     /// none runs.
     fn rank(&mut self) {
-        self.best = (0..self.live.len())
-            .filter(|&i| self.live[i].run.is_some())
-            .reduce(|a, b| {
-                let (x, y) = (&self.live[a], &self.live[b]);
-                if y.reward > x.reward || y.reward == x.reward && y.id < x.id {
-                    b
-                } else {
-                    a
-                }
-            });
+        self.best = self.best_where(|l| l.run.is_some());
     }
 
     /// The founder the next run starts from: a waiting lineage drawn by the
@@ -756,7 +732,7 @@ impl Run {
         }
         let (yw, white) = work.split_at_mut(d);
         for j in 0..d {
-            white[j] = (0..=j).map(|k| self.a_inv[j * d + k] * yw[k]).sum();
+            white[j] = lower_row(&self.a_inv, j, yw);
         }
         let gs = real::sqrt(cs * (2.0 - cs) * mueff);
         for j in 0..d {
@@ -778,12 +754,7 @@ impl Run {
         // A negative weight acts on the step's direction only: w·d/‖A⁻¹y‖².
         for (i, &k) in order.iter().enumerate().skip(mu) {
             let y = &self.ys[k * d..(k + 1) * d];
-            let n2: Real = (0..d)
-                .map(|j| {
-                    let v: Real = (0..=j).map(|m| self.a_inv[j * d + m] * y[m]).sum();
-                    v * v
-                })
-                .sum();
+            let n2 = lower_norm2(&self.a_inv, y);
             w[i] = if n2 > 0.0 { w[i] * df / n2 } else { 0.0 };
         }
         // Rank-one and rank-λ; the lower triangle, mirrored.
@@ -860,6 +831,24 @@ impl Run {
             || diag_max > MAX_COND * pivot_min
             || self.stalled >= 120 + (30 * d as u64).div_ceil(u64::from(self.lambda))
     }
+}
+
+/// Row i of the lower-triangular matrix `m` (row-major, d×d with d the
+/// length of `v`) times `v`: the d(d + 1)/2 products of A·z and A⁻¹·y.
+fn lower_row(m: &[Real], i: usize, v: &[Real]) -> Real {
+    let d = v.len();
+    (0..=i).map(|k| m[i * d + k] * v[k]).sum()
+}
+
+/// ‖m·v‖² for the lower-triangular `m`: a step's squared length in C's
+/// metric when `m` is A⁻¹.
+fn lower_norm2(m: &[Real], v: &[Real]) -> Real {
+    (0..v.len())
+        .map(|i| {
+            let r = lower_row(m, i, v);
+            r * r
+        })
+        .sum()
 }
 
 /// The lower Cholesky factor A of the symmetric C (C = AAᵀ) and A⁻¹, both

@@ -223,16 +223,7 @@ impl<'a> Projected<'a> {
                     .map(|(u, v)| u * v)
                     .sum();
             }
-            let mut order: Vec<u32> = (0..n as u32).collect();
-            order.sort_unstable_by(|&a, &b| {
-                along[a as usize]
-                    .total_cmp(&along[b as usize])
-                    .then(a.cmp(&b))
-            });
-            let mut at = vec![0u32; n];
-            for (p, &i) in order.iter().enumerate() {
-                at[i as usize] = p as u32;
-            }
+            let (order, at) = sorted_with_rank(n, |a, b| along[a].total_cmp(&along[b]));
             sorted.push(order);
             pos.push(at);
         }
@@ -769,13 +760,17 @@ impl Rlpf {
 /// The particles best first (rewards in the maximised sense; ties go to the
 /// earlier particle), and each particle's rank in that order.
 fn by_reward(rewards: &[Real]) -> (Vec<u32>, Vec<u32>) {
-    let n = rewards.len();
+    sorted_with_rank(rewards.len(), |a, b| rewards[b].total_cmp(&rewards[a]))
+}
+
+/// The indices 0..n in the order `cmp` gives (ties to the lower index, so
+/// the order is total and needs no stable sort), and each index's place in it.
+fn sorted_with_rank(
+    n: usize,
+    cmp: impl Fn(usize, usize) -> core::cmp::Ordering,
+) -> (Vec<u32>, Vec<u32>) {
     let mut order: Vec<u32> = (0..n as u32).collect();
-    order.sort_by(|&a, &b| {
-        rewards[b as usize]
-            .total_cmp(&rewards[a as usize])
-            .then(a.cmp(&b))
-    });
+    order.sort_unstable_by(|&a, &b| cmp(a as usize, b as usize).then(a.cmp(&b)));
     let mut rank = vec![0u32; n];
     for (r, &i) in order.iter().enumerate() {
         rank[i as usize] = r as u32;

@@ -62,7 +62,12 @@ impl Rlpf {
         // Summed m times, as the rebuilt CDF sums it, the mean can round past
         // the largest float when the total is within a few ulps of it: take
         // the largest mean whose m copies sum finitely.
-        while mean > 0.0 && !core::iter::repeat_n(mean, m).sum::<Real>().is_finite() {
+        // (Only a total above half the largest float can get there, so the
+        // check costs no O(m) sum otherwise.)
+        while mean > 0.0
+            && self.cdf.total() > Real::MAX / 2.0
+            && !core::iter::repeat_n(mean, m).sum::<Real>().is_finite()
+        {
             mean = mean.next_down();
         }
         let mut spare = self
