@@ -472,3 +472,62 @@ def test_told_and_maximize() -> None:
     opt.tell(np.array([[0.5], [0.25]]), np.array([2.0, 3.0]))
     assert (opt.told, opt.trials) == (3, 1)
     assert rlpf.RLPF([(0.0, 1.0)]).maximize is True
+
+
+# ------------------------------------------------------------------ history of the asks
+
+
+def _history_run(search: str, variant: str, trials: int, batch: int) -> rlpf.RLPF:
+    # P_explore is 1 on every 7th trial and 0 otherwise, so the explorations are known.
+    opt = rlpf.RLPF(
+        UNIT2,
+        seed=4,
+        search=search,
+        variant=variant,
+        p_explore=lambda n: 1.0 if n % 7 == 0 else 0.0,
+    )
+    opt.tell([0.5, 0.5], 0.0)  # something to exploit from the first ask
+    while opt.trials < trials:
+        thetas = opt.ask(batch)
+        opt.tell(thetas, -np.sum((thetas - 0.3) ** 2, axis=1))
+    return opt
+
+
+@pytest.mark.parametrize(
+    ("search", "variant", "trials", "batch"),
+    [
+        ("lineages", "sis", 60, 1),
+        ("lineages", "sis", 1000, 10),
+        ("particles", "sir", 3000, 7),
+        ("particles", "sis", 64 * 1024 + 3, 1),
+    ],
+)
+def test_history_counts_every_ask_in_at_most_64_bins(
+    search: str, variant: str, trials: int, batch: int
+) -> None:
+    opt = _history_run(search, variant, trials, batch)
+    h = opt.history
+    n, w = opt.trials, h["width"]
+    assert n >= trials and w & (w - 1) == 0 and len(h["asked"]) <= 64
+    assert w == 1 or -(-n // (w // 2)) > 64, "the smallest width that fits"
+    # bin i covers trials i·w + 1 … min((i + 1)·w, n); the 7th, 14th, … explored
+    first = np.arange(len(h["asked"])) * w + 1
+    last = np.minimum(first + w - 1, n)
+    np.testing.assert_array_equal(h["asked"], last - first + 1)
+    np.testing.assert_array_equal(h["explored"], last // 7 - (first - 1) // 7)
+    assert h["asked"].dtype == h["explored"].dtype == np.int64
+    sigma = h["sigma"]
+    if search == "lineages":
+        # a bin has a σ (a fraction of the width) exactly if not all its asks explored
+        np.testing.assert_array_equal(sigma > 0, h["explored"] < h["asked"])
+        assert np.all(sigma <= 1)
+    else:
+        assert np.all(sigma == 0)
+    back = rlpf.RLPF.from_bytes(opt.to_bytes(), p_explore=opt.p_explore)
+    for key in ("asked", "explored", "sigma"):
+        np.testing.assert_array_equal(back.history[key], h[key])
+
+
+def test_history_of_a_fresh_optimiser_is_empty() -> None:
+    h = rlpf.RLPF(UNIT2).history
+    assert h["width"] == 1 and len(h["asked"]) == len(h["explored"]) == len(h["sigma"]) == 0

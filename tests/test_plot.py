@@ -76,8 +76,39 @@ def test_scales() -> None:
     assert ax.get_yscale() == "log"
     flat = rlpf.plot.scales(_run(noise_scale="global"))
     assert "global" in flat.texts[0].get_text()
-    lineages = rlpf.plot.scales(_run()).texts[0].get_text()
-    assert 'search="lineages"' in lineages and "λ = " in lineages
+
+
+def test_lineage_step_sizes_over_the_trials() -> None:
+    opt = _run()
+    ax = rlpf.plot.scales(opt)
+    (line,) = ax.get_lines()
+    history = opt.history
+    drawn = history["sigma"] > 0
+    np.testing.assert_array_equal(line.get_ydata(), history["sigma"][drawn])
+    # each point at the last trial of its bin
+    np.testing.assert_array_equal(line.get_xdata(), np.cumsum(history["asked"])[drawn])
+    assert ax.get_yscale() == "log" and ax.get_xlabel().startswith("trial")
+    assert f"{opt.lineages['founded']} lineages" in ax.get_title()
+    # before any lineage draw: said so
+    fresh = rlpf.RLPF([(-6, 6), (-6, 6)], seed=0)
+    fresh.ask(5)
+    assert "no draw" in rlpf.plot.scales(fresh).texts[0].get_text()
+
+
+def test_exploration_share_over_the_trials() -> None:
+    for options in ({}, {"search": "particles"}, {"variant": "sir", "capacity": 200}):
+        opt = _run(**options)
+        ax = rlpf.plot.explorations(opt)
+        (steps,) = ax.patches
+        history = opt.history
+        share = history["explored"] / history["asked"]
+        np.testing.assert_array_equal(steps.get_data().values, share)
+        edges = steps.get_data().edges
+        assert edges[0] == 0.5 and edges[-1] == opt.trials + 0.5
+        assert f"of {opt.trials} asks explored" in ax.get_title()
+        # the initial phase explores every ask, later bins far fewer
+        assert share[0] == 1.0 and share[-1] < 0.5
+    assert "no ask" in rlpf.plot.explorations(rlpf.RLPF([(0, 1)])).texts[0].get_text()
 
 
 def test_cli_plots_a_checkpoint(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -86,9 +117,9 @@ def test_cli_plots_a_checkpoint(tmp_path: Path, capsys: pytest.CaptureFixture[st
     out = tmp_path / "plots"
     assert main(["plot", str(checkpoint), "--out", str(out), "--dims", "1", "0"]) == 0
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["particles.png", "rewards.png", "scales.png"]
+    assert names == ["explorations.png", "particles.png", "rewards.png", "scales.png"]
     for name in names:
         image = matplotlib.image.imread(out / name)
         assert image.shape[:2] == (576, 768)  # 6.4 x 4.8 in at 120 dpi
         assert image[..., :3].std() > 0.05  # something is drawn
-    assert capsys.readouterr().out.count("wrote ") == 3
+    assert capsys.readouterr().out.count("wrote ") == 4

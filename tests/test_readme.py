@@ -119,6 +119,7 @@ def test_readme_plots(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(tmp_path)
     ns, _ = run_block("rlpf.plot.save_all")
     assert sorted(p.name for p in (tmp_path / "plots").iterdir()) == [
+        "explorations.png",
         "particles.png",
         "rewards.png",
         "scales.png",

@@ -207,9 +207,9 @@ def parser() -> argparse.ArgumentParser:
     demo.set_defaults(run=_demo)
     plot = sub.add_parser(
         "plot",
-        help="draw a saved run: rewards, particles and step sizes",
+        help="draw a saved run: rewards, particles, step sizes and explorations",
         description="Load a checkpoint written by RLPF.save and write rewards.png, "
-        "particles.png and scales.png.",
+        "particles.png, scales.png and explorations.png.",
     )
     plot.add_argument("checkpoint", help="a file written by RLPF.save")
     plot.add_argument(

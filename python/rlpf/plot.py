@@ -7,7 +7,7 @@ axes::
     import rlpf, rlpf.plot
     opt = rlpf.RLPF.load("run.rlpf")
     rlpf.plot.rewards(opt).figure.savefig("rewards.png")
-    rlpf.plot.save_all(opt, "plots")      # rewards.png, particles.png, scales.png
+    rlpf.plot.save_all(opt, "plots")  # rewards, particles, scales, explorations .png
 
 or from a shell: ``rlpf plot run.rlpf --out plots``.
 
@@ -15,15 +15,18 @@ or from a shell: ``rlpf plot run.rlpf --out plots``.
   best so far;
 - :func:`particles`: the particles over two dimensions, coloured by
   reward, with the modes of :meth:`rlpf.RLPF.modes` marked;
-- :func:`scales`: each particle's local noise scale (its step size,
-  relative to ε_n, which is ε0 with the default λ = 1) in tell order, with a
-  running median.
+- :func:`scales`: the step sizes over the trials: with ``search="lineages"``
+  the σ of the lineage drawn from (``history["sigma"]``); with
+  ``search="particles"`` each particle's local noise scale (relative to ε_n,
+  which is ε0 with the default λ = 1) in tell order, with a running median;
+- :func:`explorations`: the share of the asks that explored, over the trials
+  (``history``).
 
 They read only what the optimiser exposes: ``thetas``, ``rewards``,
-``scales``, ``modes()``, ``bounds``, ``maximize``. Under SIR the particle
-set is what resampling kept, so "tell order" is the order of the kept
-particles. Which asks were explorations is not recorded by the optimiser,
-so the exploration share over trials cannot be drawn.
+``scales``, ``history``, ``lineages``, ``modes()``, ``bounds``,
+``maximize``. Under SIR the particle set is what resampling kept, so "tell
+order" is the order of the kept particles; ``history`` covers every ask,
+in at most 64 bins.
 """
 
 from __future__ import annotations
@@ -46,7 +49,7 @@ if TYPE_CHECKING:
 
     from ._rlpf import RLPF
 
-__all__ = ["particles", "rewards", "save_all", "scales"]
+__all__ = ["explorations", "particles", "rewards", "save_all", "scales"]
 
 _SIZE = (6.4, 4.8)
 
@@ -187,30 +190,47 @@ def particles(
     return ax
 
 
+def _bins(history: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    """The first and last trial of each bin of ``history``."""
+    asked = np.asarray(history["asked"])
+    last = np.cumsum(asked)
+    return last - asked + 1, last
+
+
 def scales(opt: RLPF, ax: Axes | None = None, *, window: int = 50) -> Axes:
-    """Each particle's local noise scale (relative to ε_n), in tell order, log axis."""
+    """The step sizes over the trials, log axis: the lineages' σ (``search="lineages"``),
+    or each particle's local noise scale relative to ε_n in tell order."""
     ax = _axes(ax)
+    if opt.lineages is not None:
+        history = opt.history
+        sigma = np.asarray(history["sigma"])
+        _, last = _bins(history)
+        drawn = sigma > 0
+        ax.set_xlabel("trial")
+        ax.set_ylabel("σ (fraction of the box's width)")
+        if not drawn.any():
+            ax.text(
+                0.5,
+                0.5,
+                "no draw from a lineage yet",
+                ha="center",
+                va="center",
+                transform=ax.transAxes,
+            )
+            return ax
+        ax.plot(last[drawn], sigma[drawn], marker=".", color="tab:green")
+        ax.set_xlabel(f"trial (σ at the end of each bin of {history['width']} trials)")
+        ax.set_yscale("log")
+        ax.grid(alpha=0.3)
+        lineages = opt.lineages
+        ax.set_title(
+            f"step sizes: {lineages['founded']} lineages (CMA-ES) founded, "
+            f"{lineages['retired']} retired"
+        )
+        return ax
     values = np.asarray(opt.scales)
     ax.set_xlabel("particle (tell order)")
     ax.set_ylabel("local noise scale (× ε_n)")
-    lineages = opt.lineages
-    if lineages is not None:
-        now = (
-            f"\nthe running one: σ = {lineages['sigma']:.3g} of the width, "
-            f"λ = {lineages['population']}"
-            if lineages["sigma"] is not None
-            else ""
-        )
-        ax.text(
-            0.5,
-            0.5,
-            'search="lineages": no per-particle noise scale;\neach lineage adapts its own σ and C'
-            + now,
-            ha="center",
-            va="center",
-            transform=ax.transAxes,
-        )
-        return ax
     if len(values) == 0:
         ax.text(
             0.5,
@@ -236,10 +256,41 @@ def scales(opt: RLPF, ax: Axes | None = None, *, window: int = 50) -> Axes:
     return ax
 
 
+def explorations(opt: RLPF, ax: Axes | None = None) -> Axes:
+    """The share of the asks that explored (drew θ uniformly), per bin of trials."""
+    ax = _axes(ax)
+    history = opt.history
+    asked = np.asarray(history["asked"])
+    explored = np.asarray(history["explored"])
+    ax.set_xlabel("trial")
+    ax.set_ylabel("share of the asks that explored")
+    ax.set_ylim(-0.02, 1.02)
+    ax.grid(alpha=0.3)
+    if len(asked) == 0:
+        ax.text(0.5, 0.5, "no ask yet", ha="center", va="center", transform=ax.transAxes)
+        return ax
+    first, last = _bins(history)
+    share = explored / asked
+    # One step per bin, from its first trial to its last.
+    ax.stairs(
+        share,
+        np.append(first - 0.5, last[-1] + 0.5),
+        color="tab:purple",
+        lw=2,
+        label=f"per bin of {history['width']} trials",
+    )
+    ax.set_xlim(0.5, last[-1] + 0.5)
+    total = int(explored.sum())
+    ax.set_title(f"{total} of {int(asked.sum())} asks explored ({total / asked.sum():.1%})")
+    ax.legend(loc="upper right", framealpha=0.85)
+    return ax
+
+
 def save_all(
     opt: RLPF, out: str | os.PathLike[str], *, dims: Sequence[int] = (0, 1), dpi: int = 120
 ) -> list[Path]:
-    """Write rewards.png, particles.png and scales.png into ``out``; return their paths."""
+    """Write rewards.png, particles.png, scales.png and explorations.png into ``out``;
+    return their paths."""
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
     written = []
@@ -247,6 +298,7 @@ def save_all(
         ("rewards", lambda: rewards(opt)),
         ("particles", lambda: particles(opt, dims)),
         ("scales", lambda: scales(opt)),
+        ("explorations", lambda: explorations(opt)),
     ):
         ax: Any = draw()
         path = folder / f"{name}.png"

@@ -16,7 +16,7 @@
 //! |---|---|
 //! | Θ, line 7 | [`bounds`] |
 //! | S, lines 2, 24–25 | [`particles`] |
-//! | P_explore(n), lines 4–7 | [`schedule`] |
+//! | P_explore(n), lines 4–7 | [`schedule`]; which asks explored in [`history`] |
 //! | g, line 11 | [`transform`]; sharing within niches in [`niche`] |
 //! | h and h⁻¹, lines 10–17 | [`cdf`] |
 //! | ε_n, lines 18–19 | [`noise`]; a per-particle scale in [`local_scale`] |
@@ -56,6 +56,7 @@ pub mod cdf;
 pub mod checkpoint;
 pub mod error;
 mod hash;
+pub mod history;
 pub mod lineage;
 pub mod local_scale;
 pub mod modes;
@@ -71,6 +72,7 @@ pub mod transform;
 pub use bounds::Bounds;
 pub use cdf::Cdf;
 pub use error::{Error, IoKind, Result};
+pub use history::HistoryView;
 pub use lineage::Search;
 pub use local_scale::NoiseScale;
 pub use modes::{MinReward, Mode};

@@ -120,7 +120,7 @@ pub const DUPLICATE_SIGMA: Real = 0.01;
 pub const MAX_PENDING: usize = 1 << 12;
 
 // σ beyond the box's width only folds steps back at the bounds.
-const MAX_SIGMA: Real = 1.0;
+pub(crate) const MAX_SIGMA: Real = 1.0;
 
 /// The default population λ0 = 4 + ⌊3 ln d⌋.
 pub fn default_population(d: usize) -> u32 {
@@ -269,14 +269,15 @@ impl Lineages {
 
     /// Lines 14–19 with lineages: writes a sample of the best lineage's
     /// distribution, m + σ·A·z per dimension scaled by the
-    /// width, into `out`.
+    /// width, into `out`; returns that lineage's σ, or None if every lineage
+    /// retired just now and the draw explored.
     pub(crate) fn ask<R: Rng + ?Sized>(
         &mut self,
         rng: &mut R,
         out: &mut [Real],
         bounds: &Bounds,
         boundary: Boundary,
-    ) {
+    ) -> Option<Real> {
         // Lines 14–17: the running lineage with the best tip, its generation
         // ended first if λ children are in; once 2λ are out, the next one
         // with room, or a new run, so that a batch larger than 2λ runs
@@ -288,7 +289,7 @@ impl Lineages {
                     None => {
                         // Every lineage retired just now: this draw explores.
                         bounds.sample_uniform(rng, out);
-                        return;
+                        return None;
                     }
                 }
             };
@@ -316,7 +317,7 @@ impl Lineages {
             self.work.push(v);
         }
         let lin = &self.live[pick];
-        let Some(run) = &lin.run else { return };
+        let Some(run) = &lin.run else { return None };
         for j in 0..d {
             // A is lower triangular: row j needs z_0 … z_j.
             let y = lower_row(&run.a, j, &self.work);
@@ -343,9 +344,9 @@ impl Lineages {
             }
         }
         self.pending.push_back(entry);
-        if let Some(run) = &mut self.live[pick].run {
-            run.open += 1;
-        }
+        let run = self.live[pick].run.as_mut()?;
+        run.open += 1;
+        Some(run.sigma)
     }
 
     /// A new run at `tip` in the regime that has spent fewer trials (the

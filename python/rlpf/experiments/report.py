@@ -238,7 +238,7 @@ def open_choices(config: dict[str, Any]) -> list[str]:
         "**Alternatives above threshold.** A tile counts when at least one of its particles "
         "reaches 950 (95% of the maximum 1000).",
         "**The search, ε0, λ, g and P_explore after the initial phase.** RLPF runs the "
-        "paper's particle search (`search=\"particles\"`: a parent drawn in proportion to "
+        'paper\'s particle search (`search="particles"`: a parent drawn in proportion to '
         "g(R), perturbed by noise), with the library's defaults for the rest; the library's "
         "default search, the lineages (a CMA-ES per lineage), converges on a point of each "
         "optimal line and so covers fewer tiles: it is a row of the sweep below. The "

@@ -359,6 +359,16 @@ pub fn check(opt: &Rlpf, model: Option<&Model>) {
         None => assert_eq!(opt.told(), 0),
     }
     check_modes(opt);
+    // The history covers every ask once, in bins of at most `width` asks.
+    let h = opt.history();
+    assert!(h.width.is_power_of_two() && h.explored.len() <= rlpf::history::BINS);
+    assert_eq!(h.sigma.len(), h.explored.len(), "history bins");
+    let asked: u64 = (0..h.explored.len()).map(|i| h.asked(i)).sum();
+    assert_eq!(asked, opt.trials(), "history covers the trials");
+    for (i, (&e, &s)) in h.explored.iter().zip(h.sigma).enumerate() {
+        assert!(e <= h.asked(i), "bin {i}: {e} explorations of {}", h.asked(i));
+        assert!(s.is_finite() && s >= 0.0, "bin {i}: σ {s}");
+    }
     let Some(model) = model else { return };
     assert_eq!(opt.told(), model.told, "accepted tells");
     assert_eq!(opt.trials(), model.trials, "asks");

@@ -261,6 +261,28 @@ impl PyRlpf {
         Ok(Some(out))
     }
 
+    /// What the asks did, over the trials, in at most 64 bins of equal width
+    /// (a power of two): a dict of "width", the trials per bin; "asked", the
+    /// asks per bin (width, but for the last bin); "explored", the asks that
+    /// drew θ uniformly; "sigma", with search="lineages", the step size σ of
+    /// the last lineage drawn from in each bin (a fraction of each width; 0
+    /// if none, and always 0 with search="particles"). Arrays: int64, float64.
+    #[getter]
+    fn history<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+        let opt = self.lock();
+        let h = opt.history();
+        let asked: Vec<i64> = (0..h.explored.len()).map(|i| h.asked(i) as i64).collect();
+        let explored: Vec<i64> = h.explored.iter().map(|&c| c as i64).collect();
+        let (width, sigma) = (h.width, h.sigma.to_vec());
+        drop(opt);
+        let out = pyo3::types::PyDict::new(py);
+        out.set_item("width", width)?;
+        out.set_item("asked", PyArray1::from_vec(py, asked))?;
+        out.set_item("explored", PyArray1::from_vec(py, explored))?;
+        out.set_item("sigma", PyArray1::from_vec(py, sigma))?;
+        Ok(out)
+    }
+
     /// ask() -> θ of shape (d,); ask(n) -> n θ of shape (n, d).
     #[pyo3(signature = (n=None))]
     fn ask<'py>(

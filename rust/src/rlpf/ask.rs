@@ -68,20 +68,24 @@ impl Rlpf {
     /// One draw of lines 4–20.
     fn step(&mut self, theta: &mut [Real], p_explore: Real) {
         self.trials += 1;
-        if self.decide(p_explore) {
+        let (explored, sigma) = if self.decide(p_explore) {
             self.explore(theta);
+            (true, None)
         } else if let Some(lineages) = &mut self.lineages {
-            lineages.ask(
+            let sigma = lineages.ask(
                 &mut self.rng,
                 theta,
                 &self.config.bounds,
                 self.config.boundary,
             );
+            (sigma.is_none(), sigma)
         } else {
             // Lines 14–17: k = ⌈h⁻¹(z)⌉.
             let k = self.cdf.invert(self.rng.random());
             self.exploit(theta, k);
-        }
+            (false, None)
+        };
+        self.history.record(self.trials, explored, sigma);
     }
 
     /// Lines 4–5: v ~ U(0,1); explore if v < P_explore(n), or when there is
@@ -148,6 +152,7 @@ impl Rlpf {
         let mut next = parents.iter().copied();
         for (row, &e) in thetas.chunks_exact_mut(d).zip(&explore) {
             self.trials += 1;
+            self.history.record(self.trials, e, None);
             // The scheme drew exactly one parent per exploiting draw.
             match if e { None } else { next.next() } {
                 Some(k) => self.exploit(row, k),

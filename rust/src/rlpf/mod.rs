@@ -56,6 +56,7 @@ pub use config::{
 
 use crate::cdf::Cdf;
 use crate::error::{Error, Result};
+use crate::history::{History, HistoryView};
 use crate::lineage::{Lineages, Search};
 use crate::local_scale::LocalScales;
 use crate::niche::Sharing;
@@ -87,6 +88,7 @@ pub struct Rlpf {
     local: Option<LocalScales>,
     lineages: Option<Lineages>,
     sharing: Option<Sharing>,
+    history: History,
     #[cfg_attr(feature = "serde", serde(skip))]
     scratch: Scratch,
 }
@@ -133,6 +135,7 @@ impl Rlpf {
             local: config.has_local_scales().then(LocalScales::default),
             lineages: (config.search == Search::Lineages).then(Lineages::default),
             sharing: config.shares().then(Sharing::default),
+            history: History::default(),
             scratch: Scratch::default(),
             config,
         })
@@ -181,6 +184,13 @@ impl Rlpf {
     /// The particle set (rewards in the internal, maximised sense).
     pub fn particles(&self) -> &ParticleSet {
         &self.particles
+    }
+
+    /// What the asks did, over the trials: per bin of trials, how many
+    /// explored (lines 4–7) and the σ of the last lineage drawn from, in at
+    /// most [`history::BINS`](crate::history::BINS) bins (see [`history`](crate::history)).
+    pub fn history(&self) -> HistoryView<'_> {
+        self.history.view(self.trials)
     }
 
     /// The local noise scale of each particle (empty with the global scale).

@@ -28,6 +28,7 @@ impl Rlpf {
             },
         })?;
         self.check_reachable()?;
+        self.history.try_reserve()?;
         self.rederive();
         self.check_rederived()?;
         // Each lineage's factor of C, recomputed as every update made it.
@@ -197,6 +198,10 @@ impl Rlpf {
         if self.told < n as u64 || (self.sir.is_none() && self.told != n as u64) {
             return bad("the tell count does not match the particle count");
         }
+        let max_sigma = self.lineages.is_some().then_some(crate::lineage::MAX_SIGMA);
+        if !self.history.is_reachable(self.trials, max_sigma) {
+            return bad("the history of the asks does not match the trial count");
+        }
         // Resampling keeps what the last one left plus the tells since; the
         // set is resampled as soon as it reaches the capacity.
         if let Some(sir) = &self.sir {
@@ -299,6 +304,7 @@ impl Rlpf {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::history::History;
     use crate::local_scale::NoiseScale;
     use crate::{Config, Resampling, Transform};
 
@@ -520,6 +526,12 @@ mod tests {
             .as_mut()
             .unwrap()
             .resamplings = 0)));
+        // The exploration record covers exactly the trials, each at most once
+        // (one more ask that did not explore is a state valid calls leave).
+        assert!(refused(forged(&opt, |s| s.trials = 0)));
+        assert!(forged(&opt, |s| s.trials += 1).is_ok());
+        assert!(refused(forged(&opt, |s| s.history = History::none_in(100))));
+        assert!(forged(&opt, |s| s.history = History::none_in(300)).is_ok());
         // Tells of θ never asked are valid: told may exceed trials.
         let mut told_only = Rlpf::new(cfg()).unwrap();
         told_only.tell(&[0.5, 0.5], 1.0).unwrap();
@@ -531,7 +543,11 @@ mod tests {
     fn the_last_trial_counts_leave_a_readable_checkpoint() {
         let opt = run(cfg(), 50);
         assert!(refused(forged(&opt, |s| s.trials = MAX_COUNT + 1)));
-        let mut last = forged(&opt, |s| s.trials = MAX_COUNT - 2).unwrap();
+        let mut last = forged(&opt, |s| {
+            s.trials = MAX_COUNT - 2;
+            s.history = History::none_in(s.trials);
+        })
+        .unwrap();
         let mut rows = [0.0; 6];
         assert!(last.ask_batch_into(&mut rows, 3).is_err());
         let mut t = [0.0; 2];

@@ -84,10 +84,15 @@ fn heap_bound(d: usize, capacity: usize) -> usize {
 /// The heap that does not grow with the particles: the bounds (two vectors
 /// of at least 4 entries), ε0 and the best θ, the CDF's block index (one
 /// float per 64 particles), the open asks (16 bytes each; 4 in a loop that
-/// tells every ask) and the sharing cell of the tell in progress (16 bytes,
-/// room for 4).
+/// tells every ask), the sharing cell of the tell in progress (16 bytes,
+/// room for 4) and the history of the asks (64 bins of a u64 and a float).
 fn fixed_bytes(d: usize, capacity: usize) -> usize {
-    2 * F * d.max(4) + 2 * F * d + F * (capacity / 64) + 4 * 16 + 4 * 16
+    2 * F * d.max(4)
+        + 2 * F * d
+        + F * (capacity / 64)
+        + 4 * 16
+        + 4 * 16
+        + rlpf::history::BINS * (8 + F)
 }
 
 /// A heap that records its high-water mark: the most bytes ever in use at once.
