@@ -314,6 +314,12 @@ impl Model {
 /// the CDF finite and non-decreasing with a positive total, and (given a
 /// model) the counters and the best particle as the caller saw them.
 pub fn check(opt: &Rlpf, model: Option<&Model>) {
+    check_with(opt, model, true);
+}
+
+/// As [`check`]; `modes` says whether to check `modes()` too, which depends
+/// on the particles alone (and is most of the checks' cost).
+fn check_with(opt: &Rlpf, model: Option<&Model>, modes: bool) {
     let (n, d) = (opt.len(), opt.dim());
     // `==` is false exactly when some field holds a NaN. Only for states the
     // calls made: a restored state may hold a NaN in a field it does not use
@@ -358,7 +364,9 @@ pub fn check(opt: &Rlpf, model: Option<&Model>) {
         }
         None => assert_eq!(opt.told(), 0),
     }
-    check_modes(opt);
+    if modes {
+        check_modes(opt);
+    }
     // The history covers every ask once, in bins of at most `width` asks.
     let h = opt.history();
     assert!(h.width.is_power_of_two() && h.explored.len() <= rlpf::history::BINS);
@@ -438,9 +446,10 @@ fn check_asks(opt: &Rlpf, thetas: &[Real]) {
 /// A rejected call must leave everything, the generator included, unchanged.
 fn unchanged(opt: &Rlpf, before: &Rlpf, e: &Error) {
     assert!(!e.to_string().is_empty());
-    // The bytes hold the whole state; `==` would also flag a NaN the state
-    // holds in a field it does not use, which a restored state may.
-    if opt.to_bytes() != before.to_bytes() {
+    // The bytes hold the whole state; `==` alone would also flag a NaN the
+    // state holds in a field it does not use, which a restored state may, so
+    // it only spares the encoding when it finds the states equal.
+    if *opt != *before && opt.to_bytes() != before.to_bytes() {
         trace!("before {before:?}\nafter  {opt:?}");
         panic!("a rejected call ({e}) changed the state");
     }
@@ -647,8 +656,11 @@ pub fn run_ops(data: &[u8]) {
             }
         }
         trace!("  asked {asked:?}");
-        check(&opt, Some(&model));
+        // modes() only if the particles changed: it depends on nothing else.
+        let changed = opt.particles() != before.particles();
+        check_with(&opt, Some(&model), changed);
     }
+    check_modes(&opt);
     let _ = roundtrip(&opt);
 }
 
