@@ -41,7 +41,8 @@
 use crate::real::Real;
 use alloc::vec::Vec;
 
-/// The most bins of the record (even: bins merge in pairs).
+/// The most bins of the record (a power of two: bins merge in pairs, and
+/// [`width`] shifts by its logarithm).
 pub const BINS: usize = 64;
 
 /// The record of the asks so far, per bin of trials.
@@ -87,11 +88,12 @@ impl Default for History {
 /// The width of a bin after `trials` asks: the smallest power of two w with
 /// ⌈trials / w⌉ ≤ [`BINS`].
 pub(crate) fn width(trials: u64) -> u64 {
-    let mut w = 1u64;
-    while trials.div_ceil(w) > BINS as u64 {
-        w *= 2;
-    }
-    w
+    // ⌈n / w⌉ ≤ BINS ⟺ w ≥ ⌈n / BINS⌉; shifts, as a 32-bit target divides
+    // 64-bit integers in software (n ≤ 2⁶², so n + BINS − 1 cannot overflow).
+    const SHIFT: u32 = BINS.trailing_zeros();
+    ((trials + BINS as u64 - 1) >> SHIFT)
+        .max(1)
+        .next_power_of_two()
 }
 
 impl History {
@@ -99,8 +101,9 @@ impl History {
     /// whether it explored, and the σ of the lineage it was drawn from.
     pub(crate) fn record(&mut self, n: u64, explored: bool, sigma: Option<Real>) {
         let w = width(n);
-        if w > width(n - 1) {
-            // The bins are full: merge them pairwise.
+        let bin = ((n - 1) >> w.trailing_zeros()) as usize;
+        if bin + 1 < self.explored.len() {
+            // The width doubled at this ask (the bins were full): merge them pairwise.
             for i in 0..BINS / 2 {
                 self.explored[i] = self.explored[2 * i] + self.explored[2 * i + 1];
                 let later = self.sigma[2 * i + 1];
@@ -113,7 +116,6 @@ impl History {
             self.explored.truncate(BINS / 2);
             self.sigma.truncate(BINS / 2);
         }
-        let bin = ((n - 1) / w) as usize;
         if bin == self.explored.len() {
             self.explored.push(0);
             self.sigma.push(0.0);
@@ -138,6 +140,7 @@ impl History {
     /// [`width`] trials begun, none counting more explorations than asks,
     /// every σ 0 or one a lineage can have (in (0, `max_sigma`]), and none
     /// but 0 without lineages.
+    #[cfg(feature = "serde")]
     pub(crate) fn is_reachable(&self, trials: u64, max_sigma: Option<Real>) -> bool {
         let view = self.view(trials);
         let bins = trials.div_ceil(view.width);
@@ -155,6 +158,7 @@ impl History {
     }
 
     /// Room for every bin, so that no ask allocates after a restore.
+    #[cfg(feature = "serde")]
     pub(crate) fn try_reserve(&mut self) -> crate::Result<()> {
         let more = BINS.saturating_sub(self.explored.len());
         let memory = |_| crate::Error::Memory {
@@ -190,6 +194,17 @@ mod tests {
         assert_eq!(width(128), 2);
         assert_eq!(width(129), 4);
         assert_eq!(width(1 << 62), 1 << 56);
+        // Against the definition, by search.
+        let by_search = |n: u64| {
+            (0..)
+                .map(|k| 1u64 << k)
+                .find(|w| n.div_ceil(*w) <= 64)
+                .unwrap()
+        };
+        let near_powers = (6..62).flat_map(|k| [(1u64 << k) - 1, 1 << k, (1 << k) + 1]);
+        for n in (0..5000).chain(near_powers) {
+            assert_eq!(width(n), by_search(n), "n = {n}");
+        }
     }
 
     #[test]
@@ -216,13 +231,16 @@ mod tests {
                 .collect();
             assert_eq!(view.explored, explored.as_slice(), "after {n} asks");
             assert_eq!(view.sigma, sigmas.as_slice(), "after {n} asks");
-            assert!(h.is_reachable(n, Some(1.0)) && h.explored.len() <= BINS);
+            assert!(h.explored.len() <= BINS);
+            #[cfg(feature = "serde")]
+            assert!(h.is_reachable(n, Some(1.0)));
             assert_eq!((0..h.explored.len()).map(|i| view.asked(i)).sum::<u64>(), n);
         }
         assert_eq!((h.explored.capacity(), h.sigma.capacity()), (BINS, BINS));
     }
 
     #[test]
+    #[cfg(feature = "serde")]
     fn unreachable_records_are_told_apart() {
         let mut h = History::default();
         for n in 1..=100u64 {
