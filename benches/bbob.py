@@ -384,7 +384,6 @@ EXTRA_METHODS: dict[str, Callable[[Problem, int, int], None]] = {
     "rlpf-eps0.1": rlpf_with(search="particles", eps0=0.1),
     "rlpf-eps2": rlpf_with(search="particles", eps0=2.0),
     "rlpf-shift": rlpf_with(search="particles", transform="shift"),
-    "rlpf-clip": rlpf_with(boundary="clip"),
 }
 ALL_METHODS = {**METHODS, **EXTRA_METHODS}
 # Line styles of the standard methods (others cycle through matplotlib's colours).
