@@ -610,6 +610,8 @@ impl Lineages {
         copy.rank();
         let finite = |v: &[Real]| v.iter().all(|x| x.is_finite());
         let base = default_population(d);
+        let running = self.live.iter().filter(|l| l.run.is_some()).count() as u64;
+        let waiting = self.live.len() as u64 - running;
         copy.best == self.best
             && self.live.len() <= MAX_LIVE
             && self.pending.len() <= MAX_PENDING
@@ -617,8 +619,12 @@ impl Lineages {
             && self.retired <= self.founded
             && self.founded <= self.next_id
             && self.live.len() as u64 <= self.founded - self.retired
-            && self.started <= self.founded
+            // Every lineage founded waits, runs or has retired, and a run
+            // starts once: the running ≤ runs started ≤ founded − waiting.
+            && running <= self.started
+            && self.started <= self.founded - waiting
             && self.doublings <= MAX_DOUBLINGS
+            && u64::from(self.doublings) <= self.started.saturating_sub(1)
             && self.live.iter().all(|l| {
                 l.id < self.next_id
                     && l.tip.len() == d
@@ -1046,6 +1052,30 @@ mod tests {
         }
         // The regime that has spent less goes next: both ran.
         assert!(starts.iter().any(|s| !s.0));
+    }
+
+    #[test]
+    #[cfg(feature = "serde")]
+    fn a_run_starts_once_per_founder() {
+        // Three founders, one started: 1 ≤ started ≤ 3 − 2 waiting.
+        let b = Bounds::new(&[(0.0, 1.0)]).unwrap();
+        let mut ls = Lineages::default();
+        for (t, r) in [(0.1, 1.0), (0.5, 3.0), (0.9, 2.0)] {
+            ls.told(&[t], r, &b);
+        }
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+        ls.ask(&mut rng, &mut [0.0], &b, Boundary::Reflect);
+        assert!(ls.is_consistent(&b) && (ls.founded, ls.started) == (3, 1));
+        // A state that could start more runs than founders (found by fuzzing:
+        // its later checkpoints were refused) or count a run it has not started.
+        for started in [0, 2] {
+            let mut forged = ls.clone();
+            forged.started = started;
+            assert!(!forged.is_consistent(&b), "started = {started}");
+        }
+        let mut forged = ls.clone();
+        forged.doublings = 1; // a doubling needs a restart
+        assert!(!forged.is_consistent(&b));
     }
 
     #[test]
