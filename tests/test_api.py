@@ -477,15 +477,13 @@ def test_told_and_maximize() -> None:
 # ------------------------------------------------------------------ history of the asks
 
 
-def _history_run(search: str, variant: str, trials: int, batch: int) -> rlpf.RLPF:
+def _every_seventh(n: int) -> float:
     # P_explore is 1 on every 7th trial and 0 otherwise, so the explorations are known.
-    opt = rlpf.RLPF(
-        UNIT2,
-        seed=4,
-        search=search,
-        variant=variant,
-        p_explore=lambda n: 1.0 if n % 7 == 0 else 0.0,
-    )
+    return 1.0 if n % 7 == 0 else 0.0
+
+
+def _history_run(search: str, variant: str, trials: int, batch: int) -> rlpf.RLPF:
+    opt = rlpf.RLPF(UNIT2, seed=4, search=search, variant=variant, p_explore=_every_seventh)
     opt.tell([0.5, 0.5], 0.0)  # something to exploit from the first ask
     while opt.trials < trials:
         thetas = opt.ask(batch)
@@ -523,7 +521,7 @@ def test_history_counts_every_ask_in_at_most_64_bins(
         assert np.all(sigma <= 1)
     else:
         assert np.all(sigma == 0)
-    back = rlpf.RLPF.from_bytes(opt.to_bytes(), p_explore=opt.p_explore)
+    back = rlpf.RLPF.from_bytes(opt.to_bytes(), p_explore=_every_seventh)
     for key in ("asked", "explored", "sigma"):
         np.testing.assert_array_equal(back.history[key], h[key])
 

@@ -8,6 +8,7 @@ from typing import Any
 import matplotlib.image
 import numpy as np
 import pytest
+from matplotlib.patches import StepPatch
 
 import rlpf
 import rlpf.plot
@@ -88,7 +89,8 @@ def test_lineage_step_sizes_over_the_trials() -> None:
     # each point at the last trial of its bin
     np.testing.assert_array_equal(line.get_xdata(), np.cumsum(history["asked"])[drawn])
     assert ax.get_yscale() == "log" and ax.get_xlabel().startswith("trial")
-    assert f"{opt.lineages['founded']} lineages" in ax.get_title()
+    lineages = opt.lineages
+    assert lineages is not None and f"{lineages['founded']} lineages" in ax.get_title()
     # before any lineage draw: said so
     fresh = rlpf.RLPF([(-6, 6), (-6, 6)], seed=0)
     fresh.ask(5)
@@ -100,10 +102,11 @@ def test_exploration_share_over_the_trials() -> None:
         opt = _run(**options)
         ax = rlpf.plot.explorations(opt)
         (steps,) = ax.patches
+        assert isinstance(steps, StepPatch)
         history = opt.history
         share = history["explored"] / history["asked"]
-        np.testing.assert_array_equal(steps.get_data().values, share)
-        edges = steps.get_data().edges
+        values, edges, _ = steps.get_data()
+        np.testing.assert_array_equal(values, share)
         assert edges[0] == 0.5 and edges[-1] == opt.trials + 0.5
         assert f"of {opt.trials} asks explored" in ax.get_title()
         # the initial phase explores every ask, later bins far fewer
