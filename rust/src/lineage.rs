@@ -626,7 +626,15 @@ impl Lineages {
             && self.doublings <= MAX_DOUBLINGS
             && u64::from(self.doublings) <= self.started.saturating_sub(1)
             && self.live.iter().all(|l| {
+                // A waiting lineage has asked nothing; a run counts as open
+                // exactly its generation's asks still pending.
+                let open = self
+                    .pending
+                    .iter()
+                    .filter(|p| p.1 == l.id && l.run.as_ref().is_none_or(|r| p.2 == r.generation))
+                    .count() as u64;
                 l.id < self.next_id
+                    && l.run.as_ref().map_or(open == 0, |r| r.open == open)
                     && l.tip.len() == d
                     && bounds.contains(&l.tip)
                     && l.reward.is_finite()
@@ -1075,6 +1083,17 @@ mod tests {
         }
         let mut forged = ls.clone();
         forged.doublings = 1; // a doubling needs a restart
+        assert!(!forged.is_consistent(&b));
+        // The run's open asks are its generation's pending ones; a waiting
+        // founder has none.
+        let running = ls.best.unwrap();
+        let mut forged = ls.clone();
+        forged.live[running].run.as_mut().unwrap().open += 1;
+        assert!(!forged.is_consistent(&b));
+        let waiting = (0..3).find(|&i| i != running).unwrap();
+        let mut forged = ls.clone();
+        let id = forged.live[waiting].id;
+        forged.pending.push_back((7, id, 0));
         assert!(!forged.is_consistent(&b));
     }
 
