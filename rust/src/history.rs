@@ -224,8 +224,8 @@ mod tests {
             let sigmas: Vec<Real> = (0..n.div_ceil(w))
                 .map(|b| {
                     trials(b)
-                        .filter(|t| t % 5 == 0)
-                        .last()
+                        .rev()
+                        .find(|t| t % 5 == 0)
                         .map_or(0.0, |t| 1.0 / t as Real)
                 })
                 .collect();
