@@ -612,8 +612,13 @@ impl Lineages {
         let base = default_population(d);
         let running = self.live.iter().filter(|l| l.run.is_some()).count() as u64;
         let waiting = self.live.len() as u64 - running;
+        // Ids are handed out in order, so no two live lineages share one (a
+        // shared id would credit one lineage's children to the other).
+        let mut ids: Vec<u64> = self.live.iter().map(|l| l.id).collect();
+        ids.sort_unstable();
         copy.best == self.best
             && self.live.len() <= MAX_LIVE
+            && ids.windows(2).all(|w| w[0] < w[1])
             && self.pending.len() <= MAX_PENDING
             && self.pending.iter().all(|p| p.1 < self.next_id)
             && self.retired <= self.founded
@@ -1094,6 +1099,12 @@ mod tests {
         let mut forged = ls.clone();
         let id = forged.live[waiting].id;
         forged.pending.push_back((7, id, 0));
+        assert!(!forged.is_consistent(&b));
+        // Two live lineages with one id (found by fuzzing: the children of one
+        // were credited to the other, and a later checkpoint was refused).
+        let other = (0..3).find(|&i| i != running && i != waiting).unwrap();
+        let mut forged = ls.clone();
+        forged.live[other].id = forged.live[waiting].id;
         assert!(!forged.is_consistent(&b));
     }
 
