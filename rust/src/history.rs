@@ -42,11 +42,11 @@ use crate::real::Real;
 use alloc::vec::Vec;
 
 /// The most bins of the record (a power of two: bins merge in pairs, and
-/// [`width`] shifts by its logarithm).
+/// the bin width is found by shifting by its logarithm).
 pub const BINS: usize = 64;
 
 /// The record of the asks so far, per bin of trials.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct History {
     explored: Vec<u64>,
@@ -70,7 +70,7 @@ pub struct HistoryView<'a> {
 impl HistoryView<'_> {
     /// The asks in bin `i`: `width`, but for a last bin not yet full.
     pub fn asked(&self, i: usize) -> u64 {
-        let first = i as u64 * self.width;
+        let first = (i as u64).saturating_mul(self.width);
         self.width.min(self.trials.saturating_sub(first))
     }
 }
@@ -82,6 +82,17 @@ impl Default for History {
             explored: Vec::with_capacity(BINS),
             sigma: Vec::with_capacity(BINS),
         }
+    }
+}
+
+impl Clone for History {
+    // With room for every bin, as the original has: a copy's asks allocate
+    // nothing either.
+    fn clone(&self) -> Self {
+        let mut copy = History::default();
+        copy.explored.extend_from_slice(&self.explored);
+        copy.sigma.extend_from_slice(&self.sigma);
+        copy
     }
 }
 
@@ -237,6 +248,15 @@ mod tests {
             assert_eq!((0..h.explored.len()).map(|i| view.asked(i)).sum::<u64>(), n);
         }
         assert_eq!((h.explored.capacity(), h.sigma.capacity()), (BINS, BINS));
+        let copy = h.clone();
+        assert_eq!(copy, h);
+        assert_eq!(
+            (copy.explored.capacity(), copy.sigma.capacity()),
+            (BINS, BINS)
+        );
+        // Bins past the last are empty, however far.
+        let view = h.view(10_000);
+        assert_eq!((view.asked(64), view.asked(usize::MAX)), (0, 0));
     }
 
     #[test]

@@ -446,10 +446,10 @@ fn check_asks(opt: &Rlpf, thetas: &[Real]) {
 /// A rejected call must leave everything, the generator included, unchanged.
 fn unchanged(opt: &Rlpf, before: &Rlpf, e: &Error) {
     assert!(!e.to_string().is_empty());
-    // The bytes hold the whole state; `==` alone would also flag a NaN the
-    // state holds in a field it does not use, which a restored state may, so
-    // it only spares the encoding when it finds the states equal.
-    if *opt != *before && opt.to_bytes() != before.to_bytes() {
+    // The bytes hold the whole state, bit for bit: `==` would miss a zero
+    // whose sign flipped, and flag a NaN the state holds in a field it does
+    // not use, which a restored state may.
+    if opt.to_bytes() != before.to_bytes() {
         trace!("before {before:?}\nafter  {opt:?}");
         panic!("a rejected call ({e}) changed the state");
     }
