@@ -612,13 +612,8 @@ impl Lineages {
         let base = default_population(d);
         let running = self.live.iter().filter(|l| l.run.is_some()).count() as u64;
         let waiting = self.live.len() as u64 - running;
-        // Ids are handed out in order, so no two live lineages share one (a
-        // shared id would credit one lineage's children to the other).
-        let mut ids: Vec<u64> = self.live.iter().map(|l| l.id).collect();
-        ids.sort_unstable();
         copy.best == self.best
             && self.live.len() <= MAX_LIVE
-            && ids.windows(2).all(|w| w[0] < w[1])
             && self.pending.len() <= MAX_PENDING
             && self.pending.iter().all(|p| p.1 < self.next_id)
             && self.retired <= self.founded
@@ -638,7 +633,10 @@ impl Lineages {
                     .iter()
                     .filter(|p| p.1 == l.id && l.run.as_ref().is_none_or(|r| p.2 == r.generation))
                     .count() as u64;
+                // Ids are handed out in order, so no two live lineages share
+                // one (a shared id would credit one's children to the other).
                 l.id < self.next_id
+                    && self.live.iter().filter(|o| o.id == l.id).count() == 1
                     && l.run.as_ref().map_or(open == 0, |r| r.open == open)
                     && l.tip.len() == d
                     && bounds.contains(&l.tip)
