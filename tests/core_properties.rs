@@ -52,6 +52,12 @@ fn config(seed: u64, sir: bool) -> Config {
 }
 
 proptest! {
+    // A fixed seed: the same cases on every machine and run (PROPTEST_CASES scales them).
+    #![proptest_config(ProptestConfig {
+        rng_seed: prop::test_runner::RngSeed::Fixed(20260601),
+        ..ProptestConfig::default()
+    })]
+
     #[test]
     fn cdf_inversion_matches_linear_scan(
         w in prop::collection::vec((1e-3 as Real)..1e3, 1..200),
@@ -62,11 +68,16 @@ proptest! {
         for z in zs {
             let (fast, slow) = (cdf.invert(z), linear_scan(&w, z));
             // Normalising first (the scan) and scaling the target (the CDF) round
-            // differently; they may differ only where z sits on a boundary.
+            // differently; they may differ only where z sits on a boundary, within
+            // what n additions of the float type can round (the edge is taken in f64).
             if fast != slow {
-                let h = |k: usize| w[..k].iter().sum::<Real>() / w.iter().sum::<Real>();
-                let edge = h(fast.max(slow));
-                prop_assert!((edge - z).abs() < 1e-9, "z = {z}: {fast} vs {slow}");
+                let sum = |v: &[Real]| v.iter().map(|&x| f64::from(x)).sum::<f64>();
+                let edge = sum(&w[..fast.max(slow)]) / sum(&w);
+                let tolerance = 8.0 * w.len() as f64 * f64::from(Real::EPSILON);
+                prop_assert!(
+                    (edge - f64::from(z)).abs() < tolerance,
+                    "z = {z}: {fast} vs {slow}, edge {edge}"
+                );
             }
         }
     }
