@@ -126,3 +126,20 @@ def test_noisy_rewards_do_not_trap_the_search_on_a_lucky_draw() -> None:
             opt.tell(x, sphere(x) + rng.standard_normal(10))
         assert opt.best is not None
         assert float(sphere(opt.best[0])) < 1.0, seed
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_an_optimum_in_a_corner(seed: int) -> None:
+    # bbob's linear slope: optimal at a corner, where half of a converging run's
+    # samples leave the box and are reflected. Their steps are measured to the
+    # samples drawn, so the mean settles on the corner: 1e-8 within 2300 trials
+    # on every seed tried (0-9), where steps to the reflected θ left Δf at 2-5
+    # after 5000.
+    slope = np.array([1.0, -2.0, 3.0, -1.5, 0.5])
+
+    def linear(x: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.sum(5.0 * np.abs(slope) - slope * x, axis=-1)
+
+    opt = minimise(linear, 5, 3000, seed)
+    assert opt.best[1] < 1e-8
+    np.testing.assert_allclose(opt.best[0], 5.0 * np.sign(slope), atol=1e-8)

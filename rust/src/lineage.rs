@@ -25,11 +25,18 @@
 //!   (μ/μ_w, λ)-CMA-ES (Hansen 2016, "The CMA evolution strategy: a
 //!   tutorial", the default constants) with its mean at the tip. Its
 //!   children are told in any order and any batch: each told child joins
-//!   the current generation with its step y = (θ − m)/σ measured from the
+//!   the current generation with its step y = (x − m)/σ measured from the
 //!   mean *now*, its Mahalanobis length clipped to √d + 2d/(d + 2) as for an
 //!   injected solution (Hansen 2011, "Injecting external solutions into
-//!   CMA-ES"), so a child asked before the last update, or reflected at the
-//!   bounds, moves the mean no more than a sample would. Once λ children
+//!   CMA-ES"), so a child asked before the last update moves the mean no
+//!   more than a sample would. x is the child's θ, or, for a sample that
+//!   left the box and was reflected into it, the sample itself (the ask
+//!   keeps it): the distribution learns from the points it drew, as a
+//!   CMA-ES that handles bounds by a transformation does (pycma's
+//!   `BoundTransform`), so a mean against a bound is not pushed off it by
+//!   children folded inwards. (Measured from the reflected θ, the linear
+//!   slope f5 of bbob, optimal in a corner, reached 0.07–0.34 of its
+//!   targets; from the sample, all of them.) Once λ children
 //!   are told, the mean, the paths, C (rank-one and rank-μ) and σ
 //!   (cumulative step-size adaptation) are updated and C is refactored
 //!   (Cholesky, C = AAᵀ). Non-elitist: a lucky noisy draw is one of λ ranks,
@@ -61,8 +68,8 @@
 //! of λ ≥ 4 + ⌊3 ln d⌋ tells (the covariance update and its Cholesky factor);
 //! O(MAX_LIVE) when a tip changes (the ranking). Memory: O(d) per lineage
 //! that has not started, 3d² + (λ + 3)d + λ words for one that has (C, A,
-//! A⁻¹; mean and paths; the generation's steps and rewards), and two words
-//! per open ask.
+//! A⁻¹; mean and paths; the generation's steps and rewards), and five words
+//! per open ask, plus d for one whose sample was reflected.
 
 use crate::real::{self, Real};
 use alloc::boxed::Box;
@@ -122,6 +129,16 @@ pub const MAX_PENDING: usize = 1 << 12;
 // σ beyond the box's width only folds steps back at the bounds.
 pub(crate) const MAX_SIGMA: Real = 1.0;
 
+/// The coordinate a sample asks: itself inside [lo, hi], reflected into it
+/// outside.
+fn fold(x: Real, lo: Real, hi: Real) -> Real {
+    if x >= lo && x <= hi {
+        x
+    } else {
+        reflect(x, lo, hi).clamp(lo, hi)
+    }
+}
+
 /// The default population λ0 = 4 + ⌊3 ln d⌋.
 pub fn default_population(d: usize) -> u32 {
     4 + (3.0 * real::log(d.max(1) as Real)) as u32
@@ -178,8 +195,7 @@ pub(crate) struct Lineages {
     // The index into `live` of the best tip.
     best: Option<usize>,
     next_id: u64,
-    // Each open ask: its θ's key, its lineage's id and its generation.
-    pending: VecDeque<(u64, u64, u64)>,
+    pending: VecDeque<Open>,
     founded: u64,
     retired: u64,
     started: u64,
@@ -195,6 +211,19 @@ pub(crate) struct Lineages {
 }
 
 use crate::hash::theta_key as key;
+
+/// An open ask of a lineage.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub(crate) struct Open {
+    // The key of the θ asked, its lineage's id and generation.
+    key: u64,
+    id: u64,
+    generation: u64,
+    // The sample m + σ·A·z before it was reflected into the box, if it was:
+    // the point the update measures the child's step to (see the module).
+    sample: Option<Box<[Real]>>,
+}
 
 // The work buffer is scratch space, not state.
 impl PartialEq for Lineages {
@@ -318,29 +347,40 @@ impl Lineages {
         }
         let lin = &self.live[pick];
         let Some(run) = &lin.run else { return None };
+        let mut reflected = false;
         for j in 0..d {
             // A is lower triangular: row j needs z_0 … z_j.
-            let y = lower_row(&run.a, j, &self.work);
+            let y = lower_row(&run.a, j, &self.work[..d]);
             let (lo, hi) = (bounds.low()[j], bounds.high()[j]);
             let mut x = run.mean[j] + run.sigma * bounds.width(j) * y;
+            self.work.push(x);
             if !(x >= lo && x <= hi) {
                 x = match boundary {
                     Boundary::Clip => x.clamp(lo, hi),
-                    _ if x.is_finite() => reflect(x, lo, hi),
+                    _ if x.is_finite() => {
+                        reflected = true;
+                        reflect(x, lo, hi)
+                    }
                     _ => x.clamp(lo, hi),
                 };
             }
-            out[j] = if x.is_nan() {
-                run.mean[j]
-            } else {
-                x.clamp(lo, hi)
-            };
+            out[j] = if x.is_nan() { run.mean[j] } else { x }.clamp(lo, hi);
+            if fold(self.work[d + j], lo, hi).to_bits() != out[j].to_bits() {
+                // Not a point that folds to θ (not finite, or a box too narrow
+                // or too wide to reflect in): the θ asked stands for it.
+                self.work[d + j] = out[j];
+            }
         }
-        let entry = (key(out), lin.id, run.generation);
+        let entry = Open {
+            key: key(out),
+            id: lin.id,
+            generation: run.generation,
+            sample: reflected.then(|| self.work[d..].into()),
+        };
         if self.pending.len() == MAX_PENDING {
             // A forgotten ask of the current generation is no longer awaited.
-            if let Some((_, id, g)) = self.pending.pop_front() {
-                self.close(id, g);
+            if let Some(o) = self.pending.pop_front() {
+                self.close(o.id, o.generation);
             }
         }
         self.pending.push_back(entry);
@@ -395,12 +435,15 @@ impl Lineages {
     /// generation, any other θ founds a lineage.
     pub(crate) fn told(&mut self, theta: &[Real], r: Real, bounds: &Bounds) {
         let k = key(theta);
-        let child = crate::hash::find_open(&self.pending, |p| p.0 == k)
-            .and_then(|i| self.pending.remove(i))
-            .and_then(|(_, id, g)| self.close(id, g))
+        let open = crate::hash::find_open(&self.pending, |p| p.key == k)
+            .and_then(|i| self.pending.remove(i));
+        let sample = open.as_ref().and_then(|o| o.sample.as_deref());
+        let child = open
+            .as_ref()
+            .and_then(|o| self.close(o.id, o.generation))
             .filter(|&j| self.live[j].run.is_some());
         match child {
-            Some(j) => self.update(j, theta, r, bounds),
+            Some(j) => self.update(j, sample.unwrap_or(theta), theta, r, bounds),
             None => self.found(theta, r),
         }
     }
@@ -454,7 +497,8 @@ impl Lineages {
 
     /// A child of the started lineage `j` told: the tip, the generation and,
     /// once λ children are in, the update and the retirement tests.
-    fn update(&mut self, j: usize, theta: &[Real], r: Real, bounds: &Bounds) {
+    /// `sample` is the point θ was reflected from, or θ.
+    fn update(&mut self, j: usize, sample: &[Real], theta: &[Real], r: Real, bounds: &Bounds) {
         let d = theta.len();
         let lin = &mut self.live[j];
         let better = r > lin.reward;
@@ -469,7 +513,7 @@ impl Lineages {
         let start = run.ys.len();
         // A step below what σ·width resolves (a box of subnormal width) is none.
         run.ys.extend((0..d).map(|k| {
-            let y = (theta[k] - run.mean[k]) / (run.sigma * bounds.width(k));
+            let y = (sample[k] - run.mean[k]) / (run.sigma * bounds.width(k));
             if y.is_finite() {
                 y
             } else {
@@ -601,6 +645,16 @@ impl Lineages {
             })
     }
 
+    /// The θ that the sample `x` asked: `x` reflected into the box, as
+    /// [`Self::ask`] reflects it.
+    #[cfg(feature = "serde")]
+    fn folded(x: &[Real], bounds: &Bounds) -> Vec<Real> {
+        x.iter()
+            .enumerate()
+            .map(|(j, &v)| fold(v, bounds.low()[j], bounds.high()[j]))
+            .collect()
+    }
+
     /// Whether the state is one valid calls make, for particles in `bounds`
     /// with dimension `d`; used after decoding (before [`Self::rederive`]).
     #[cfg(feature = "serde")]
@@ -615,7 +669,13 @@ impl Lineages {
         copy.best == self.best
             && self.live.len() <= MAX_LIVE
             && self.pending.len() <= MAX_PENDING
-            && self.pending.iter().all(|p| p.1 < self.next_id)
+            && self.pending.iter().all(|p| {
+                // A reflected sample reflects to the θ asked.
+                p.id < self.next_id
+                    && p.sample.as_deref().is_none_or(|x| {
+                        x.len() == d && finite(x) && key(&Self::folded(x, bounds)) == p.key
+                    })
+            })
             && self.retired <= self.founded
             && self.founded <= self.next_id
             && self.live.len() as u64 <= self.founded - self.retired
@@ -631,7 +691,9 @@ impl Lineages {
                 let open = self
                     .pending
                     .iter()
-                    .filter(|p| p.1 == l.id && l.run.as_ref().is_none_or(|r| p.2 == r.generation))
+                    .filter(|p| {
+                        p.id == l.id && l.run.as_ref().is_none_or(|r| p.generation == r.generation)
+                    })
                     .count() as u64;
                 // Ids are handed out in order, so no two live lineages share
                 // one (a shared id would credit one's children to the other).
@@ -792,7 +854,8 @@ impl Run {
         // rounding (and the clip, which only shortens steps).
         for j in 0..d {
             let (lo, hi) = (bounds.low()[j], bounds.high()[j]);
-            self.mean[j] = (self.mean[j] + self.sigma * bounds.width(j) * yw[j]).clamp(lo, hi);
+            let w = bounds.width(j);
+            self.mean[j] = (self.mean[j] + self.sigma * w * yw[j]).clamp(lo, hi);
         }
         self.sigma = real::fmin(
             self.sigma * real::exp(real::fmin(1.0, cs / ds * (ps / chi - 1.0))),
@@ -1010,6 +1073,69 @@ mod tests {
     }
 
     #[test]
+    fn an_optimum_in_a_corner_is_reached_through_the_samples_reflected() {
+        // Maximise a linear function of [-5, 5]⁵, optimal at a corner. Half
+        // the children of a mean at a bound are reflected; measured from the
+        // θ folded inwards, their steps pushed the mean off the bound and
+        // the tip stayed about 2–5 short of the corner after 5000 trials.
+        // Measured from the samples, the corner to 1e-8 (1e-4 in f32)
+        // within 2300 of them, for every seed tried (0–9).
+        let b = Bounds::new(&[(-5.0, 5.0); 5]).unwrap();
+        let slope: [Real; 5] = [1.0, -2.0, 3.0, -1.5, 0.5];
+        let f = |t: &[Real]| {
+            (0..5)
+                .map(|i| slope[i] * t[i] - 5.0 * slope[i].abs())
+                .sum::<Real>()
+        };
+        for seed in 0..5 {
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+            let mut ls = Lineages::default();
+            ls.told(&[0.0; 5], f(&[0.0; 5]), &b);
+            let mut reflected = 0;
+            let mut best = Real::NEG_INFINITY;
+            let mut x = [0.0; 5];
+            for _ in 0..3000 {
+                let drawn = ls.ask(&mut rng, &mut x, &b, Boundary::Reflect).is_some();
+                // The sample is kept exactly when it left the box, and it
+                // reflects to the θ asked.
+                let open = ls.pending.back().filter(|_| drawn);
+                if let Some(sample) = open.and_then(|o| o.sample.as_ref()) {
+                    reflected += 1;
+                    assert!(!b.contains(sample));
+                    assert_eq!(Lineages::folded(sample, &b), x);
+                }
+                let r = f(&x);
+                best = best.max(r);
+                ls.told(&x, r, &b);
+            }
+            assert!(reflected > 100, "seed {seed}: {reflected} reflected");
+            let goal = if cfg!(feature = "f32") { -1e-4 } else { -1e-8 };
+            assert!(best > goal, "seed {seed}: best {best}");
+        }
+    }
+
+    #[test]
+    fn a_kept_sample_must_reflect_to_its_ask() {
+        let b = Bounds::new(&[(0.0, 1.0); 2]).unwrap();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
+        let mut ls = Lineages::default();
+        ls.told(&[0.99, 0.5], 1.0, &b);
+        let mut x = [0.0; 2];
+        while ls.pending.back().is_none_or(|o| o.sample.is_none()) {
+            ls.ask(&mut rng, &mut x, &b, Boundary::Reflect);
+        }
+        assert!(ls.is_consistent(&b));
+        for damage in [[0.5, 0.5], [1.5, Real::NAN]] {
+            let mut forged = ls.clone();
+            forged.pending.back_mut().unwrap().sample = Some(damage.into());
+            assert!(!forged.is_consistent(&b), "{damage:?}");
+        }
+        let mut forged = ls.clone();
+        forged.pending.back_mut().unwrap().sample = Some([1.5].into());
+        assert!(!forged.is_consistent(&b));
+    }
+
+    #[test]
     fn a_batch_larger_than_lambda_is_one_generation() {
         let b = Bounds::new(&[(-1.0, 1.0); 2]).unwrap();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
@@ -1096,7 +1222,12 @@ mod tests {
         let waiting = (0..3).find(|&i| i != running).unwrap();
         let mut forged = ls.clone();
         let id = forged.live[waiting].id;
-        forged.pending.push_back((7, id, 0));
+        forged.pending.push_back(Open {
+            key: 7,
+            id,
+            generation: 0,
+            sample: None,
+        });
         assert!(!forged.is_consistent(&b));
         // Two live lineages with one id (found by fuzzing: the children of one
         // were credited to the other, and a later checkpoint was refused).
