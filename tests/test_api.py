@@ -516,8 +516,12 @@ def test_history_counts_every_ask_in_at_most_64_bins(
     assert h["asked"].dtype == h["explored"].dtype == np.int64
     sigma = h["sigma"]
     if search == "lineages":
-        # a bin has a σ (a fraction of the width) exactly if not all its asks explored
-        np.testing.assert_array_equal(sigma > 0, h["explored"] < h["asked"])
+        # a bin has a σ (a fraction of the width) only if not all its asks explored,
+        # and all such bins have one but those whose other asks were all probes of
+        # founders (a hill-valley test draws from no lineage), which are few
+        drew = h["explored"] < h["asked"]
+        assert not np.any((sigma > 0) & ~drew)
+        assert np.sum(drew & (sigma == 0)) <= 0.1 * np.sum(drew)
         assert np.all(sigma <= 1)
     else:
         assert np.all(sigma == 0)

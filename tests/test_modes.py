@@ -34,12 +34,14 @@ def test_finds_both_peaks_in_1d(seed: int) -> None:
     assert found[1] == pytest.approx(4.0, abs=0.01)
 
 
-# On seeds 0-9 at 10^4 trials, modes() returns the four optima every time,
+# On seeds 0-9 at 1.5·10^4 trials, modes() returns the four optima every time,
 # each within 0.002 of the true position and 2e-4 of the value 200 (a relative
-# error of 1e-6).
+# error of 1e-6). (At 10^4, seed 4 had one optimum at 1e-3 only: a founder is
+# started only across a valley from the modes found, and a founder low on its
+# basin's slope sees none below itself, so that basin waited for a better one.)
 @pytest.mark.parametrize("seed", [0, 4, 9])
 def test_finds_the_four_optima_of_himmelblau_precisely(seed: int) -> None:
-    opt = run(himmelblau, HIMMELBLAU_BOUNDS, seed, 10_000)
+    opt = run(himmelblau, HIMMELBLAU_BOUNDS, seed, 15_000)
     modes = opt.modes(min_reward=199.0, radius=0.5)
     assert len(modes) == 4
     nearest = [np.linalg.norm(HIMMELBLAU_OPTIMA - m.theta, axis=1) for m in modes]

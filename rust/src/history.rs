@@ -32,7 +32,7 @@
 //! assert_eq!((h.width, h.explored.len()), (4, 50)); // 200 trials in bins of 4
 //! assert_eq!(h.explored[..3], [4, 4, 2]); // the first 10 trials explore
 //! assert_eq!(h.asked(2), 4);
-//! assert!(h.sigma[49] > 0.0 && h.sigma[49] < h.sigma[3]); // the lineage closed in
+//! assert!(h.sigma[40..].iter().any(|&s| s > 0.0 && s < h.sigma[3])); // the lineage closed in
 //! # Ok::<(), rlpf::Error>(())
 //! ```
 //!

@@ -55,6 +55,19 @@
 //!   smooths Rastrigin-like landscapes) with σ0 = [`SIGMA0`]; the small one
 //!   draws λ = ⌊λ0·(λ_L/(2λ0))^(U²)⌋ and σ0 = [`SIGMA0`]·10^(−2U), U ~ U(0,1)
 //!   (many short local searches, the ones that find separate modes).
+//! - **Founders in a basin already found** (the hill-valley test of
+//!   HillVallEA, Maree et al. 2018). Once some run has converged, a founder
+//!   drawn to start is first *probed*: the points [`PROBES`] of the way from
+//!   its tip to the nearest converged mode's are asked one at a time, and
+//!   one whose reward is below both the founder's and the mode's is a valley
+//!   between them: the founder starts. If none is, the founder lies in that
+//!   mode's basin and retires without a run, unless the next run is a large
+//!   one, which searches far beyond its founder's basin. Founders land in
+//!   basins in proportion to their volume, so without the test small basins
+//!   beside large ones are rarely started (Vincent 2D, 36 optima whose
+//!   basins differ 30-fold in width: 21–24 optima found at the CEC budget,
+//!   28–35 with it). A probe is a particle and founds no lineage; it costs at
+//!   most five trials per founder, against the hundreds of a run.
 //! - **Duplicates.** A lineage whose tip comes within [`DUPLICATE_STEPS`] of
 //!   its steps of a converged mode's tip at least as good, once its steps are
 //!   below [`DUPLICATE_SIGMA`] of the width, retires without counting as a
@@ -67,7 +80,7 @@
 //! Cost: O(d²) per ask and tell (A·z, A⁻¹·y) and O(μd² + d³) per generation
 //! of λ ≥ 4 + ⌊3 ln d⌋ tells (the covariance update and its Cholesky factor);
 //! O(MAX_LIVE) when a tip changes (the ranking). Memory: O(d) per lineage
-//! that has not started, 3d² + (λ + 3)d + λ words for one that has (C, A,
+//! that has not started (and two for its probe), 3d² + (λ + 3)d + λ words for one that has (C, A,
 //! A⁻¹; mean and paths; the generation's steps and rewards), and five words
 //! per open ask, plus d for one whose sample was reflected.
 
@@ -154,6 +167,40 @@ pub(crate) struct Lineage {
     reward: Real,
     // Boxed: a waiting founder costs its tip and three words, not a run.
     run: Option<Box<Run>>,
+    probe: Probe,
+}
+
+/// Where a waiting founder is in its hill-valley test against the nearest
+/// converged mode (see the module).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub(crate) enum Probe {
+    /// Not tested yet, or every point so far was above the floor: the index
+    /// into [`PROBES`] of the next point.
+    Untested(u8),
+    /// The point [`PROBES`]`[k]` is asked; a reward below the floor (the
+    /// worse of the founder's and the mode's) is a valley.
+    Pending(Real, u8),
+    /// A valley was found, or the founder starts a large run: it may start.
+    Passed,
+}
+
+/// The points of the hill-valley test, as fractions of the way from the
+/// founder to the mode, in the order they are asked.
+pub const PROBES: [Real; 5] = [0.5, 0.25, 0.75, 0.125, 0.875];
+
+// The generation of a probe's open ask (no run reaches it: counts stop at 2⁶²).
+const PROBE: u64 = u64::MAX;
+
+/// What one exploitation ask of the lineages did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Drawn {
+    /// A sample of the running lineage with this σ.
+    Sampled(Real),
+    /// A point of a founder's hill-valley test.
+    Probed,
+    /// Every lineage retired just now: a uniform draw.
+    Explored,
 }
 
 /// A (μ/μ_w, λ)-CMA-ES in the coordinates θ/width.
@@ -277,7 +324,10 @@ impl Lineages {
     /// first).
     fn ranked(&self) -> Vec<usize> {
         let mut order: Vec<usize> = (0..self.live.len())
-            .filter(|&i| self.live[i].run.is_none())
+            .filter(|&i| {
+                let l = &self.live[i];
+                l.run.is_none() && !matches!(l.probe, Probe::Pending(..))
+            })
             .collect();
         order.sort_by(|&a, &b| self.by_tip(a, b));
         order
@@ -298,15 +348,15 @@ impl Lineages {
 
     /// Lines 14–19 with lineages: writes a sample of the best lineage's
     /// distribution, m + σ·A·z per dimension scaled by the
-    /// width, into `out`; returns that lineage's σ, or None if every lineage
-    /// retired just now and the draw explored.
+    /// width, into `out` (or a point of a founder's hill-valley test, before
+    /// it starts, or a uniform draw if every lineage retired just now).
     pub(crate) fn ask<R: Rng + ?Sized>(
         &mut self,
         rng: &mut R,
         out: &mut [Real],
         bounds: &Bounds,
         boundary: Boundary,
-    ) -> Option<Real> {
+    ) -> Drawn {
         // Lines 14–17: the running lineage with the best tip, its generation
         // ended first if λ children are in; once 2λ are out, the next one
         // with room, or a new run, so that a batch larger than 2λ runs
@@ -314,11 +364,12 @@ impl Lineages {
         let pick = loop {
             let Some(b) = self.best else {
                 match self.founder(rng) {
+                    Some(f) if self.probe(f, out, bounds) => return Drawn::Probed,
                     Some(f) => break self.begin(f, rng),
                     None => {
                         // Every lineage retired just now: this draw explores.
                         bounds.sample_uniform(rng, out);
-                        return None;
+                        return Drawn::Explored;
                     }
                 }
             };
@@ -335,6 +386,7 @@ impl Lineages {
                 break k;
             }
             match self.founder(rng) {
+                Some(f) if self.probe(f, out, bounds) => return Drawn::Probed,
                 Some(f) => break self.begin(f, rng),
                 None => break b,
             }
@@ -346,7 +398,9 @@ impl Lineages {
             self.work.push(v);
         }
         let lin = &self.live[pick];
-        let Some(run) = &lin.run else { return None };
+        let Some(run) = &lin.run else {
+            return Drawn::Explored;
+        };
         let mut reflected = false;
         for j in 0..d {
             // A is lower triangular: row j needs z_0 … z_j.
@@ -377,16 +431,97 @@ impl Lineages {
             generation: run.generation,
             sample: reflected.then(|| self.work[d..].into()),
         };
+        self.open(entry);
+        match self.live[pick].run.as_mut() {
+            Some(run) => {
+                run.open += 1;
+                Drawn::Sampled(run.sigma)
+            }
+            None => Drawn::Explored,
+        }
+    }
+
+    /// Remembers an open ask, forgetting the oldest beyond [`MAX_PENDING`].
+    fn open(&mut self, entry: Open) {
         if self.pending.len() == MAX_PENDING {
-            // A forgotten ask of the current generation is no longer awaited.
+            // A forgotten ask of the current generation is no longer awaited;
+            // a founder whose probe is forgotten may start.
             if let Some(o) = self.pending.pop_front() {
                 self.close(o.id, o.generation);
+                if o.generation == PROBE {
+                    if let Some(l) = self.live.iter_mut().find(|l| l.id == o.id) {
+                        l.probe = Probe::Passed;
+                    }
+                }
             }
         }
         self.pending.push_back(entry);
-        let run = self.live[pick].run.as_mut()?;
-        run.open += 1;
-        Some(run.sigma)
+    }
+
+    /// Whether the next run starts in the large regime: the first, and then
+    /// whenever the large regime has spent no more trials than the small.
+    fn next_is_large(&self) -> bool {
+        self.started == 0 || self.spent[1] >= self.spent[0]
+    }
+
+    /// Asks into `out` the next point of waiting founder `f`'s hill-valley
+    /// test against the nearest converged mode (see the module); false, with
+    /// nothing asked, if it has passed or no mode has converged.
+    fn probe(&mut self, f: usize, out: &mut [Real], bounds: &Bounds) -> bool {
+        let Probe::Untested(next) = self.live[f].probe else {
+            return false;
+        };
+        let tip = &self.live[f].tip;
+        let distance2 = |t: &[Real]| -> Real {
+            (0..t.len())
+                .map(|k| {
+                    let u = (t[k] - tip[k]) / bounds.width(k);
+                    u * u
+                })
+                .sum()
+        };
+        let Some((mode, r)) = self
+            .done
+            .iter()
+            .min_by(|a, b| distance2(&a.0).total_cmp(&distance2(&b.0)))
+        else {
+            return false;
+        };
+        let a = PROBES[usize::from(next)];
+        for k in 0..out.len() {
+            out[k] = (tip[k] + a * (mode[k] - tip[k])).clamp(bounds.low()[k], bounds.high()[k]);
+        }
+        let floor = r.min(self.live[f].reward);
+        self.live[f].probe = Probe::Pending(floor, next);
+        let entry = Open {
+            key: key(out),
+            id: self.live[f].id,
+            generation: PROBE,
+            sample: None,
+        };
+        self.open(entry);
+        true
+    }
+
+    /// A probe of lineage `j` told with reward `r`: a valley passes the
+    /// founder; otherwise the next point is tested, and after the last the
+    /// founder is the mode's basin again: it retires, unless the next run is
+    /// a large one, which searches beyond its founder's basin.
+    fn probed(&mut self, j: usize, r: Real) {
+        let Probe::Pending(floor, k) = self.live[j].probe else {
+            return;
+        };
+        self.live[j].probe =
+            if r < floor || self.next_is_large() && usize::from(k) + 1 == PROBES.len() {
+                Probe::Passed
+            } else if usize::from(k) + 1 < PROBES.len() {
+                Probe::Untested(k + 1)
+            } else {
+                self.live.swap_remove(j);
+                self.retired += 1;
+                self.rank();
+                return;
+            };
     }
 
     /// A new run at `tip` in the regime that has spent fewer trials (the
@@ -394,7 +529,7 @@ impl Lineages {
     fn start<R: Rng + ?Sized>(&mut self, rng: &mut R, tip: &[Real]) -> Run {
         let d = tip.len();
         let base = default_population(d);
-        let large = self.started == 0 || self.spent[1] >= self.spent[0];
+        let large = self.next_is_large();
         let (lambda, sigma) = if large {
             if self.started > 0 {
                 self.doublings = (self.doublings + 1).min(MAX_DOUBLINGS);
@@ -437,6 +572,13 @@ impl Lineages {
         let k = key(theta);
         let open = crate::hash::find_open(&self.pending, |p| p.key == k)
             .and_then(|i| self.pending.remove(i));
+        if let Some(o) = open.as_ref().filter(|o| o.generation == PROBE) {
+            // A probe's θ is a particle, and founds no lineage.
+            if let Some(j) = self.live.iter().position(|l| l.id == o.id) {
+                self.probed(j, r);
+            }
+            return;
+        }
         let sample = open.as_ref().and_then(|o| o.sample.as_deref());
         let child = open
             .as_ref()
@@ -473,6 +615,7 @@ impl Lineages {
             tip: theta.to_vec(),
             reward: r,
             run: None,
+            probe: Probe::Untested(0),
         };
         self.next_id += 1;
         self.founded += 1;
@@ -670,11 +813,19 @@ impl Lineages {
             && self.live.len() <= MAX_LIVE
             && self.pending.len() <= MAX_PENDING
             && self.pending.iter().all(|p| {
-                // A reflected sample reflects to the θ asked.
+                // A reflected sample reflects to the θ asked; a probe has none,
+                // and its founder, while live, waits for it.
                 p.id < self.next_id
                     && p.sample.as_deref().is_none_or(|x| {
-                        x.len() == d && finite(x) && key(&Self::folded(x, bounds)) == p.key
+                        p.generation != PROBE
+                            && x.len() == d
+                            && finite(x)
+                            && key(&Self::folded(x, bounds)) == p.key
                     })
+                    && (p.generation != PROBE
+                        || self.live.iter().filter(|l| l.id == p.id).all(|l| {
+                            l.run.is_none() && matches!(l.probe, Probe::Pending(..))
+                        }))
             })
             && self.retired <= self.founded
             && self.founded <= self.next_id
@@ -686,8 +837,8 @@ impl Lineages {
             && self.doublings <= MAX_DOUBLINGS
             && u64::from(self.doublings) <= self.started.saturating_sub(1)
             && self.live.iter().all(|l| {
-                // A waiting lineage has asked nothing; a run counts as open
-                // exactly its generation's asks still pending.
+                // A waiting lineage has asked nothing but its probe; a run
+                // counts as open exactly its generation's asks still pending.
                 let open = self
                     .pending
                     .iter()
@@ -699,7 +850,17 @@ impl Lineages {
                 // one (a shared id would credit one's children to the other).
                 l.id < self.next_id
                     && self.live.iter().filter(|o| o.id == l.id).count() == 1
-                    && l.run.as_ref().map_or(open == 0, |r| r.open == open)
+                    && l.run.as_ref().map_or(
+                        open == u64::from(matches!(l.probe, Probe::Pending(..))),
+                        |r| r.open == open,
+                    )
+                    && match l.probe {
+                        Probe::Untested(k) => usize::from(k) < PROBES.len(),
+                        Probe::Pending(floor, k) => {
+                            l.run.is_none() && floor.is_finite() && usize::from(k) < PROBES.len()
+                        }
+                        Probe::Passed => true,
+                    }
                     && l.tip.len() == d
                     && bounds.contains(&l.tip)
                     && l.reward.is_finite()
@@ -1095,7 +1256,10 @@ mod tests {
             let mut best = Real::NEG_INFINITY;
             let mut x = [0.0; 5];
             for _ in 0..3000 {
-                let drawn = ls.ask(&mut rng, &mut x, &b, Boundary::Reflect).is_some();
+                let drawn = matches!(
+                    ls.ask(&mut rng, &mut x, &b, Boundary::Reflect),
+                    Drawn::Sampled(_)
+                );
                 // The sample is kept exactly when it left the box, and it
                 // reflects to the θ asked.
                 let open = ls.pending.back().filter(|_| drawn);
@@ -1135,6 +1299,109 @@ mod tests {
         assert!(!forged.is_consistent(&b));
     }
 
+    /// Lineages whose one run, from `mode`, has converged there (by hand).
+    fn converged_at(mode: Real, b: &Bounds) -> Lineages {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
+        let mut ls = Lineages::default();
+        ls.told(&[mode], 0.0, b);
+        let mut x = [0.0];
+        ls.ask(&mut rng, &mut x, b, Boundary::Reflect);
+        ls.told(&x, -1.0, b);
+        let done = ls.live.swap_remove(0);
+        ls.done.push_back((done.tip, done.reward));
+        (ls.retired, ls.pending) = (1, VecDeque::new());
+        ls.rank();
+        assert!(ls.is_consistent(b) && ls.spent == [1, 0]);
+        ls
+    }
+
+    #[test]
+    fn a_founder_starts_across_a_valley_and_retires_in_a_found_basin() {
+        // Two peaks, at 0.25 and 0.75, a valley between; the one at 0.25 is
+        // a converged mode. A founder at 0.35 is in its basin: no point of
+        // the segment to it is below both, and after the last point it
+        // retires (the next run is a small one). A founder at 0.65 is across
+        // the valley: its first probe, the midpoint 0.45, is below both.
+        let b = Bounds::new(&[(0.0, 1.0)]).unwrap();
+        let f = |x: Real| -real::fmin(real::fabs(x - 0.25), real::fabs(x - 0.75));
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
+        let mut ls = converged_at(0.25, &b);
+        ls.told(&[0.35], f(0.35), &b);
+        ls.told(&[0.65], f(0.65), &b);
+        let (near, far) = (ls.live[0].id, ls.live[1].id);
+        let mut x = [0.0];
+        let mut asked = Vec::new();
+        while ls.live.iter().any(|l| l.id == near) {
+            let j = ls.live.iter().position(|l| l.id == near).unwrap();
+            assert!(ls.probe(j, &mut x, &b) && ls.is_consistent(&b));
+            asked.push(x[0]);
+            ls.told(&x, f(x[0]), &b);
+        }
+        let want: Vec<Real> = PROBES.iter().map(|a| 0.35 + a * (0.25 - 0.35)).collect();
+        assert_eq!(asked, want);
+        assert_eq!(ls.counts(), (3, 2));
+        let j = ls.live.iter().position(|l| l.id == far).unwrap();
+        assert!(ls.probe(j, &mut x, &b));
+        assert!((x[0] - 0.45).abs() < tol(1e-12));
+        ls.told(&x, f(x[0]), &b);
+        assert_eq!(ls.live[0].probe, Probe::Passed);
+        // A passed founder starts without another probe; probes found no lineage.
+        assert!(!ls.probe(0, &mut x, &b));
+        assert_eq!(ls.counts(), (3, 2));
+        assert!(matches!(
+            ls.ask(&mut rng, &mut x, &b, Boundary::Reflect),
+            Drawn::Sampled(_)
+        ));
+        assert!(ls.live[0].run.is_some());
+    }
+
+    #[test]
+    fn a_founder_in_a_found_basin_still_starts_a_large_run() {
+        // The same founder at 0.35 when the large regime goes next: it
+        // passes after its last point, as a large run searches beyond its
+        // founder's basin.
+        let b = Bounds::new(&[(0.0, 1.0)]).unwrap();
+        let f = |x: Real| -real::fabs(x - 0.25);
+        let mut ls = converged_at(0.25, &b);
+        ls.spent = [1, 1];
+        ls.told(&[0.35], f(0.35), &b);
+        let mut x = [0.0];
+        for _ in PROBES {
+            assert!(ls.probe(0, &mut x, &b));
+            ls.told(&x, f(x[0]), &b);
+        }
+        assert_eq!((ls.live[0].probe, ls.counts()), (Probe::Passed, (2, 1)));
+    }
+
+    #[test]
+    fn a_probe_is_checked_on_restore() {
+        let b = Bounds::new(&[(0.0, 1.0)]).unwrap();
+        let mut ls = converged_at(0.25, &b);
+        ls.told(&[0.35], -0.1, &b);
+        let mut x = [0.0];
+        assert!(ls.probe(0, &mut x, &b) && ls.is_consistent(&b));
+        // A probe without its founder waiting for it, a founder waiting for
+        // none, a probe with a sample, an unreachable point or floor.
+        let mut forged = ls.clone();
+        forged.live[0].probe = Probe::Untested(1);
+        assert!(!forged.is_consistent(&b));
+        let mut forged = ls.clone();
+        forged.pending.clear();
+        assert!(!forged.is_consistent(&b));
+        let mut forged = ls.clone();
+        forged.pending[0].sample = Some([1.5].into());
+        assert!(!forged.is_consistent(&b));
+        for probe in [Probe::Pending(-0.1, 5), Probe::Pending(Real::NAN, 0)] {
+            let mut forged = ls.clone();
+            forged.live[0].probe = probe;
+            assert!(!forged.is_consistent(&b), "{probe:?}");
+        }
+        let mut forged = ls.clone();
+        forged.live[0].probe = Probe::Untested(5);
+        forged.pending.clear();
+        assert!(!forged.is_consistent(&b));
+    }
+
     #[test]
     fn a_batch_larger_than_lambda_is_one_generation() {
         let b = Bounds::new(&[(-1.0, 1.0); 2]).unwrap();
@@ -1156,15 +1423,17 @@ mod tests {
 
     #[test]
     fn restarts_alternate_the_regimes_and_double_the_large_population() {
-        // A flat reward: every run stalls and retires; new lineages come from
-        // θ told on their own, as exploration founds them.
+        // Every child and probe below its founder, on a flat reward: every
+        // run stalls and retires, and every founder passes its probe (a
+        // valley); new lineages come from θ told on their own, as
+        // exploration founds them.
         let b = Bounds::new(&[(0.0, 1.0); 3]).unwrap();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
         let mut ls = Lineages::default();
         let mut starts = Vec::new();
         let mut x = [0.0; 3];
         for i in 0..8 {
-            ls.told(&[0.1 * i as Real, 0.5, 0.5], 0.0, &b);
+            ls.told(&[0.1 * i as Real, 0.5, 0.5], 1.0, &b);
             while ls.can_exploit() {
                 ls.ask(&mut rng, &mut x, &b, Boundary::Reflect);
                 let fresh = |r: &Run| r.generation == 0 && r.open == 1 && r.rs.is_empty();

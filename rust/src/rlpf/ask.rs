@@ -7,6 +7,7 @@ use rand::RngExt;
 
 use super::{check_count, check_len, Rlpf};
 use crate::error::{Error, Result};
+use crate::lineage::Drawn;
 use crate::schedule::{check_probability, Schedule};
 use crate::Variant;
 
@@ -72,13 +73,16 @@ impl Rlpf {
             self.explore(theta);
             (true, None)
         } else if let Some(lineages) = &mut self.lineages {
-            let sigma = lineages.ask(
+            match lineages.ask(
                 &mut self.rng,
                 theta,
                 &self.config.bounds,
                 self.config.boundary,
-            );
-            (sigma.is_none(), sigma)
+            ) {
+                Drawn::Sampled(sigma) => (false, Some(sigma)),
+                Drawn::Probed => (false, None),
+                Drawn::Explored => (true, None),
+            }
         } else {
             // Lines 14–17: k = ⌈h⁻¹(z)⌉.
             let k = self.cdf.invert(self.rng.random());
