@@ -67,7 +67,9 @@
 //!   beside large ones are rarely started (Vincent 2D, 36 optima whose
 //!   basins differ 30-fold in width: 21–24 optima found at the CEC budget,
 //!   28–35 with it). A probe is a particle and founds no lineage; it costs at
-//!   most five trials per founder, against the hundreds of a run.
+//!   most five trials per founder, against the hundreds of a run, and
+//!   probes take at most a fifth of the trials the runs have had, so a
+//!   landscape of one basin, where every founder fails, still restarts.
 //! - **Duplicates.** A lineage whose tip comes within [`DUPLICATE_STEPS`] of
 //!   its steps of a converged mode's tip at least as good, once its steps are
 //!   below [`DUPLICATE_SIGMA`] of the width, retires without counting as a
@@ -250,6 +252,8 @@ pub(crate) struct Lineages {
     // each regime (large, small).
     doublings: u32,
     spent: [u64; 2],
+    // The probes asked (see `probe`).
+    probes: u64,
     // The tips of the last lineages retired as converged (at most MAX_LIVE),
     // for the duplicate test.
     done: VecDeque<(Vec<Real>, Real)>,
@@ -284,6 +288,7 @@ impl PartialEq for Lineages {
             && self.started == o.started
             && self.doublings == o.doublings
             && self.spent == o.spent
+            && self.probes == o.probes
             && self.done == o.done
     }
 }
@@ -471,6 +476,11 @@ impl Lineages {
         let Probe::Untested(next) = self.live[f].probe else {
             return false;
         };
+        // Probes take at most a fifth of the trials the runs have had, so a
+        // landscape of one basin, where every founder fails, still restarts.
+        if 5 * self.probes >= self.spent[0] + self.spent[1] {
+            return false;
+        }
         let tip = &self.live[f].tip;
         let distance2 = |t: &[Real]| -> Real {
             (0..t.len())
@@ -493,6 +503,7 @@ impl Lineages {
         }
         let floor = r.min(self.live[f].reward);
         self.live[f].probe = Probe::Pending(floor, next);
+        self.probes += 1;
         let entry = Open {
             key: key(out),
             id: self.live[f].id,
@@ -799,9 +810,10 @@ impl Lineages {
     }
 
     /// Whether the state is one valid calls make, for particles in `bounds`
-    /// with dimension `d`; used after decoding (before [`Self::rederive`]).
+    /// with dimension `d` and `told` trials told; used after decoding (before
+    /// [`Self::rederive`]).
     #[cfg(feature = "serde")]
-    pub(crate) fn is_consistent(&self, bounds: &Bounds) -> bool {
+    pub(crate) fn is_consistent(&self, bounds: &Bounds, told: u64) -> bool {
         let d = bounds.dim();
         let mut copy = self.clone();
         copy.rank();
@@ -835,6 +847,9 @@ impl Lineages {
             && running <= self.started
             && self.started <= self.founded - waiting
             && self.doublings <= MAX_DOUBLINGS
+            && self.probes <= PROBES.len() as u64 * self.founded
+            // Each child told counts once in the trials of its regime.
+            && self.spent[0].checked_add(self.spent[1]).is_some_and(|n| n <= told)
             && u64::from(self.doublings) <= self.started.saturating_sub(1)
             && self.live.iter().all(|l| {
                 // A waiting lineage has asked nothing but its probe; a run
@@ -1288,18 +1303,19 @@ mod tests {
         while ls.pending.back().is_none_or(|o| o.sample.is_none()) {
             ls.ask(&mut rng, &mut x, &b, Boundary::Reflect);
         }
-        assert!(ls.is_consistent(&b));
+        assert!(ls.is_consistent(&b, u64::MAX));
         for damage in [[0.5, 0.5], [1.5, Real::NAN]] {
             let mut forged = ls.clone();
             forged.pending.back_mut().unwrap().sample = Some(damage.into());
-            assert!(!forged.is_consistent(&b), "{damage:?}");
+            assert!(!forged.is_consistent(&b, u64::MAX), "{damage:?}");
         }
         let mut forged = ls.clone();
         forged.pending.back_mut().unwrap().sample = Some([1.5].into());
-        assert!(!forged.is_consistent(&b));
+        assert!(!forged.is_consistent(&b, u64::MAX));
     }
 
-    /// Lineages whose one run, from `mode`, has converged there (by hand).
+    /// Lineages whose one run, from `mode`, has converged there (by hand),
+    /// counted as 100 trials of the large regime.
     fn converged_at(mode: Real, b: &Bounds) -> Lineages {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
         let mut ls = Lineages::default();
@@ -1311,7 +1327,8 @@ mod tests {
         ls.done.push_back((done.tip, done.reward));
         (ls.retired, ls.pending) = (1, VecDeque::new());
         ls.rank();
-        assert!(ls.is_consistent(b) && ls.spent == [1, 0]);
+        assert!(ls.is_consistent(b, u64::MAX) && ls.spent == [1, 0]);
+        ls.spent = [100, 0];
         ls
     }
 
@@ -1333,7 +1350,7 @@ mod tests {
         let mut asked = Vec::new();
         while ls.live.iter().any(|l| l.id == near) {
             let j = ls.live.iter().position(|l| l.id == near).unwrap();
-            assert!(ls.probe(j, &mut x, &b) && ls.is_consistent(&b));
+            assert!(ls.probe(j, &mut x, &b) && ls.is_consistent(&b, u64::MAX));
             asked.push(x[0]);
             ls.told(&x, f(x[0]), &b);
         }
@@ -1363,7 +1380,7 @@ mod tests {
         let b = Bounds::new(&[(0.0, 1.0)]).unwrap();
         let f = |x: Real| -real::fabs(x - 0.25);
         let mut ls = converged_at(0.25, &b);
-        ls.spent = [1, 1];
+        ls.spent = [100, 100];
         ls.told(&[0.35], f(0.35), &b);
         let mut x = [0.0];
         for _ in PROBES {
@@ -1371,6 +1388,18 @@ mod tests {
             ls.told(&x, f(x[0]), &b);
         }
         assert_eq!((ls.live[0].probe, ls.counts()), (Probe::Passed, (2, 1)));
+        // Probes take at most a fifth of the runs' trials: with 10, two.
+        let mut ls = converged_at(0.25, &b);
+        ls.spent = [10, 0];
+        ls.told(&[0.35], f(0.35), &b);
+        for _ in 0..2 {
+            assert!(ls.probe(0, &mut x, &b));
+            ls.told(&x, f(x[0]), &b);
+        }
+        assert!(!ls.probe(0, &mut x, &b) && ls.live[0].probe == Probe::Untested(2));
+        let mut forged = ls.clone();
+        forged.probes = 11; // more than five per founder
+        assert!(ls.is_consistent(&b, u64::MAX) && !forged.is_consistent(&b, u64::MAX));
     }
 
     #[test]
@@ -1379,27 +1408,33 @@ mod tests {
         let mut ls = converged_at(0.25, &b);
         ls.told(&[0.35], -0.1, &b);
         let mut x = [0.0];
-        assert!(ls.probe(0, &mut x, &b) && ls.is_consistent(&b));
+        assert!(ls.probe(0, &mut x, &b) && ls.is_consistent(&b, u64::MAX));
         // A probe without its founder waiting for it, a founder waiting for
         // none, a probe with a sample, an unreachable point or floor.
         let mut forged = ls.clone();
         forged.live[0].probe = Probe::Untested(1);
-        assert!(!forged.is_consistent(&b));
+        assert!(!forged.is_consistent(&b, u64::MAX));
         let mut forged = ls.clone();
         forged.pending.clear();
-        assert!(!forged.is_consistent(&b));
+        assert!(!forged.is_consistent(&b, u64::MAX));
         let mut forged = ls.clone();
         forged.pending[0].sample = Some([1.5].into());
-        assert!(!forged.is_consistent(&b));
+        assert!(!forged.is_consistent(&b, u64::MAX));
         for probe in [Probe::Pending(-0.1, 5), Probe::Pending(Real::NAN, 0)] {
             let mut forged = ls.clone();
             forged.live[0].probe = probe;
-            assert!(!forged.is_consistent(&b), "{probe:?}");
+            assert!(!forged.is_consistent(&b, u64::MAX), "{probe:?}");
         }
         let mut forged = ls.clone();
         forged.live[0].probe = Probe::Untested(5);
         forged.pending.clear();
-        assert!(!forged.is_consistent(&b));
+        assert!(!forged.is_consistent(&b, u64::MAX));
+        // The regimes' trials are told trials (found by fuzzing: a restored
+        // count near 2⁶⁴ overflowed at the next child).
+        assert!(ls.is_consistent(&b, 100) && !ls.is_consistent(&b, 99));
+        let mut forged = ls.clone();
+        forged.spent = [u64::MAX, 1];
+        assert!(!forged.is_consistent(&b, u64::MAX));
     }
 
     #[test]
@@ -1471,23 +1506,23 @@ mod tests {
         }
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
         ls.ask(&mut rng, &mut [0.0], &b, Boundary::Reflect);
-        assert!(ls.is_consistent(&b) && (ls.founded, ls.started) == (3, 1));
+        assert!(ls.is_consistent(&b, u64::MAX) && (ls.founded, ls.started) == (3, 1));
         // A state that could start more runs than founders (found by fuzzing:
         // its later checkpoints were refused) or count a run it has not started.
         for started in [0, 2] {
             let mut forged = ls.clone();
             forged.started = started;
-            assert!(!forged.is_consistent(&b), "started = {started}");
+            assert!(!forged.is_consistent(&b, u64::MAX), "started = {started}");
         }
         let mut forged = ls.clone();
         forged.doublings = 1; // a doubling needs a restart
-        assert!(!forged.is_consistent(&b));
+        assert!(!forged.is_consistent(&b, u64::MAX));
         // The run's open asks are its generation's pending ones; a waiting
         // founder has none.
         let running = ls.best.unwrap();
         let mut forged = ls.clone();
         forged.live[running].run.as_mut().unwrap().open += 1;
-        assert!(!forged.is_consistent(&b));
+        assert!(!forged.is_consistent(&b, u64::MAX));
         let waiting = (0..3).find(|&i| i != running).unwrap();
         let mut forged = ls.clone();
         let id = forged.live[waiting].id;
@@ -1497,13 +1532,13 @@ mod tests {
             generation: 0,
             sample: None,
         });
-        assert!(!forged.is_consistent(&b));
+        assert!(!forged.is_consistent(&b, u64::MAX));
         // Two live lineages with one id (found by fuzzing: the children of one
         // were credited to the other, and a later checkpoint was refused).
         let other = (0..3).find(|&i| i != running && i != waiting).unwrap();
         let mut forged = ls.clone();
         forged.live[other].id = forged.live[waiting].id;
-        assert!(!forged.is_consistent(&b));
+        assert!(!forged.is_consistent(&b, u64::MAX));
     }
 
     #[test]

@@ -75,7 +75,7 @@ impl Rlpf {
             || self
                 .lineages
                 .as_ref()
-                .is_some_and(|l| !l.is_consistent(&self.config.bounds))
+                .is_some_and(|l| !l.is_consistent(&self.config.bounds, self.told))
         {
             return bad("lineages do not match the search or the bounds");
         }
