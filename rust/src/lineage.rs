@@ -840,7 +840,9 @@ impl Lineages {
                         }))
             })
             && self.retired <= self.founded
-            && self.founded <= self.next_id
+            // Ids are handed out as lineages are founded, one per told θ.
+            && self.founded == self.next_id
+            && self.founded <= told
             && self.live.len() as u64 <= self.founded - self.retired
             // Every lineage founded waits, runs or has retired, and a run
             // starts once: the running ≤ runs started ≤ founded − waiting.
@@ -904,6 +906,7 @@ impl Lineages {
                             && (run.generation == 0) == (run.last == Real::NEG_INFINITY)
                             && run.last <= l.reward
                             && run.stalled <= run.generation
+                            && run.generation <= told
                     })
             })
             && self.done.len() <= MAX_LIVE
@@ -1435,6 +1438,15 @@ mod tests {
         let mut forged = ls.clone();
         forged.spent = [u64::MAX, 1];
         assert!(!forged.is_consistent(&b, u64::MAX));
+        // Ids are the founding count, and foundings are told trials (found by
+        // fuzzing: a restored next id of 2⁶⁴ − 1 overflowed at the next one).
+        let mut forged = ls.clone();
+        forged.next_id = u64::MAX;
+        assert!(!forged.is_consistent(&b, u64::MAX));
+        let mut forged = ls.clone();
+        forged.spent = [0, 0];
+        let founded = forged.founded;
+        assert!(forged.is_consistent(&b, founded) && !forged.is_consistent(&b, founded - 1));
     }
 
     #[test]
