@@ -871,6 +871,14 @@ impl Lineages {
                         open == u64::from(matches!(l.probe, Probe::Pending(..))),
                         |r| r.open == open,
                     )
+                    // No ask is of a generation to come (found by fuzzing: one
+                    // counted as open once its generation began, and a later
+                    // checkpoint was refused); a waiting lineage's is a probe.
+                    && self.pending.iter().filter(|p| p.id == l.id).all(|p| {
+                        l.run
+                            .as_ref()
+                            .map_or(p.generation == PROBE, |r| p.generation <= r.generation)
+                    })
                     && match l.probe {
                         Probe::Untested(k) => usize::from(k) < PROBES.len(),
                         Probe::Pending(floor, k) => {
@@ -906,7 +914,12 @@ impl Lineages {
                             && (run.generation == 0) == (run.last == Real::NEG_INFINITY)
                             && run.last <= l.reward
                             && run.stalled <= run.generation
-                            && run.generation <= told
+                            // Each generation ended with λ ≥ 2 children told.
+                            && run
+                                .generation
+                                .checked_mul(2)
+                                .and_then(|g| g.checked_add(run.rs.len() as u64))
+                                .is_some_and(|g| g <= told)
                     })
             })
             && self.done.len() <= MAX_LIVE
@@ -1534,6 +1547,11 @@ mod tests {
         let running = ls.best.unwrap();
         let mut forged = ls.clone();
         forged.live[running].run.as_mut().unwrap().open += 1;
+        assert!(!forged.is_consistent(&b, u64::MAX));
+        // An open ask of a generation to come.
+        let mut forged = ls.clone();
+        forged.pending.back_mut().unwrap().generation += 1;
+        forged.live[running].run.as_mut().unwrap().open -= 1;
         assert!(!forged.is_consistent(&b, u64::MAX));
         let waiting = (0..3).find(|&i| i != running).unwrap();
         let mut forged = ls.clone();
