@@ -144,6 +144,16 @@ pub const MAX_PENDING: usize = 1 << 12;
 // σ beyond the box's width only folds steps back at the bounds.
 pub(crate) const MAX_SIGMA: Real = 1.0;
 
+/// The squared distance between `a` and `b` in units of each width.
+fn distance2(a: &[Real], b: &[Real], bounds: &Bounds) -> Real {
+    (0..a.len())
+        .map(|k| {
+            let u = (a[k] - b[k]) / bounds.width(k);
+            u * u
+        })
+        .sum()
+}
+
 /// The coordinate a sample asks: itself inside [lo, hi], reflected into it
 /// outside.
 fn fold(x: Real, lo: Real, hi: Real) -> Real {
@@ -406,7 +416,6 @@ impl Lineages {
         let Some(run) = &lin.run else {
             return Drawn::Explored;
         };
-        let mut reflected = false;
         for j in 0..d {
             // A is lower triangular: row j needs z_0 … z_j.
             let y = lower_row(&run.a, j, &self.work[..d]);
@@ -416,10 +425,7 @@ impl Lineages {
             if !(x >= lo && x <= hi) {
                 x = match boundary {
                     Boundary::Clip => x.clamp(lo, hi),
-                    _ if x.is_finite() => {
-                        reflected = true;
-                        reflect(x, lo, hi)
-                    }
+                    _ if x.is_finite() => reflect(x, lo, hi),
                     _ => x.clamp(lo, hi),
                 };
             }
@@ -434,7 +440,10 @@ impl Lineages {
             key: key(out),
             id: lin.id,
             generation: run.generation,
-            sample: reflected.then(|| self.work[d..].into()),
+            // Kept where some coordinate was reflected (a clipped one is
+            // measured from the θ asked, as it stands for its sample above).
+            sample: (boundary != Boundary::Clip && self.work[d..] != out[..])
+                .then(|| self.work[d..].into()),
         };
         self.open(entry);
         match self.live[pick].run.as_mut() {
@@ -482,18 +491,10 @@ impl Lineages {
             return false;
         }
         let tip = &self.live[f].tip;
-        let distance2 = |t: &[Real]| -> Real {
-            (0..t.len())
-                .map(|k| {
-                    let u = (t[k] - tip[k]) / bounds.width(k);
-                    u * u
-                })
-                .sum()
-        };
         let Some((mode, r)) = self
             .done
             .iter()
-            .min_by(|a, b| distance2(&a.0).total_cmp(&distance2(&b.0)))
+            .min_by(|a, b| distance2(&a.0, tip, bounds).total_cmp(&distance2(&b.0, tip, bounds)))
         else {
             return false;
         };
@@ -585,7 +586,7 @@ impl Lineages {
             .and_then(|i| self.pending.remove(i));
         if let Some(o) = open.as_ref().filter(|o| o.generation == PROBE) {
             // A probe's θ is a particle, and founds no lineage.
-            if let Some(j) = self.live.iter().position(|l| l.id == o.id) {
+            if let Some(j) = self.index(o.id) {
                 self.probed(j, r);
             }
             return;
@@ -723,20 +724,9 @@ impl Lineages {
     fn duplicate(&self, j: usize, step: Real, bounds: &Bounds) -> bool {
         let lin = &self.live[j];
         let reach = DUPLICATE_STEPS * step;
-        self.done.iter().any(|(tip, r)| {
-            *r >= lin.reward && {
-                let d2: Real = tip
-                    .iter()
-                    .zip(&lin.tip)
-                    .enumerate()
-                    .map(|(k, (a, b))| {
-                        let u = (a - b) / bounds.width(k);
-                        u * u
-                    })
-                    .sum();
-                d2 < reach * reach
-            }
-        })
+        self.done
+            .iter()
+            .any(|(tip, r)| *r >= lin.reward && distance2(tip, &lin.tip, bounds) < reach * reach)
     }
 
     /// A running lineage with room in its generation (fewer than 2λ told or
@@ -1046,8 +1036,7 @@ impl Run {
         // rounding (and the clip, which only shortens steps).
         for j in 0..d {
             let (lo, hi) = (bounds.low()[j], bounds.high()[j]);
-            let w = bounds.width(j);
-            self.mean[j] = (self.mean[j] + self.sigma * w * yw[j]).clamp(lo, hi);
+            self.mean[j] = (self.mean[j] + self.sigma * bounds.width(j) * yw[j]).clamp(lo, hi);
         }
         self.sigma = real::fmin(
             self.sigma * real::exp(real::fmin(1.0, cs / ds * (ps / chi - 1.0))),
