@@ -49,12 +49,19 @@
 //!   exceeds [`MAX_COND`], or when its tip has not improved for
 //!   120 + ⌈30d/λ⌉ generations. Its tip stays a particle, and its share of
 //!   the effort passes to the next best lineage and to exploration, which
-//!   keeps founding new ones. Each start takes the regime that has spent
-//!   fewer trials so far: the large one doubles λ from λ0 = 4 + ⌊3 ln d⌋ at
-//!   each of its starts (IPOP: Auger & Hansen 2005, the population that
-//!   smooths Rastrigin-like landscapes) with σ0 = [`SIGMA0`]; the small one
-//!   draws λ = ⌊λ0·(λ_L/(2λ0))^(U²)⌋ and σ0 = [`SIGMA0`]·10^(−2U), U ~ U(0,1)
-//!   (many short local searches, the ones that find separate modes).
+//!   keeps founding new ones. The first run has λ0 = 4 + ⌊3 ln d⌋ and
+//!   σ0 = [`SIGMA0`], and its trials count as the small regime's, as pycma's
+//!   BIPOP counts them; then each start takes the regime that has spent
+//!   fewer trials so far: the large one doubles λ from λ0 at each of its
+//!   starts (IPOP: Auger & Hansen 2005, the population that smooths
+//!   Rastrigin-like landscapes) with σ0 = [`SIGMA0`]; the small one draws
+//!   λ = ⌊λ0·(λ_L/(2λ0))^(U²)⌋ and σ0 = [`SIGMA0`]·10^(−2U), U ~ U(0,1)
+//!   (many short local searches, the ones that find separate modes). So the
+//!   first doubled population follows the first run at once. (Counted as
+//!   large, the first run's trials bought the small regime as many again
+//!   before any doubled population: bbob's ECDF at 1000·d, three seeds,
+//!   was 0.004–0.018 lower at d = 2, 3, 5, 10, and the step ellipsoid f7
+//!   at d = 10 reached 0.37 of its targets instead of 0.70.)
 //! - **Founders in a basin already found** (the hill-valley test of
 //!   HillVallEA, Maree et al. 2018). Once some run has converged, a founder
 //!   drawn to start is first *probed*: the points [`PROBES`] of the way from
@@ -537,7 +544,7 @@ impl Lineages {
     }
 
     /// A new run at `tip` in the regime that has spent fewer trials (the
-    /// first run in the large one, with λ0).
+    /// first with λ0 and σ0, counted as small: see the module).
     fn start<R: Rng + ?Sized>(&mut self, rng: &mut R, tip: &[Real]) -> Run {
         let d = tip.len();
         let base = default_population(d);
@@ -562,7 +569,7 @@ impl Lineages {
             mean: tip.to_vec(),
             sigma,
             lambda,
-            large,
+            large: large && self.started > 1,
             c: eye.clone(),
             a: eye.clone(),
             a_inv: eye,
@@ -1332,7 +1339,8 @@ mod tests {
         ls.done.push_back((done.tip, done.reward));
         (ls.retired, ls.pending) = (1, VecDeque::new());
         ls.rank();
-        assert!(ls.is_consistent(b, u64::MAX) && ls.spent == [1, 0]);
+        // The first run counts as small.
+        assert!(ls.is_consistent(b, u64::MAX) && ls.spent == [0, 1]);
         ls.spent = [100, 0];
         ls
     }
@@ -1496,8 +1504,12 @@ mod tests {
         assert_eq!(starts.len(), 8);
         assert_eq!(ls.counts(), (8, 8));
         let base = default_population(3);
+        // The first run has λ0 and σ0 and counts as small; the large regime
+        // doubles from there.
+        assert_eq!(starts[0], (false, base, SIGMA0));
+        assert!(starts[1].0);
         let large: Vec<u32> = starts.iter().filter(|s| s.0).map(|s| s.1).collect();
-        assert_eq!(large[..3], [base, 2 * base, 4 * base]);
+        assert_eq!(large[..2], [2 * base, 4 * base]);
         for &(is_large, lambda, sigma) in &starts {
             if is_large {
                 assert_eq!(sigma, SIGMA0);
