@@ -25,6 +25,7 @@ Methods, each over the same budget and seeds, every evaluated point counted:
   pycma's ``cma.fmin2(..., restarts=9, incpopsize=2)``.
 
 Run:  python benches/multimodal.py [--seeds 20] [--jobs 2] [--quick] [--json out.json]
+      [--problems Shubert,Vincent] [--rlpf-only]
 """
 
 from __future__ import annotations
@@ -222,8 +223,11 @@ VARIANTS = {
 }
 
 
-def one_seed(p: Problem, s: int) -> tuple[dict[str, list[float]], dict[str, float]]:
-    """Every method on problem ``p`` with seed ``s``: peak ratios per accuracy, and seconds."""
+def one_seed(
+    p: Problem, s: int, rlpf_only: bool = False
+) -> tuple[dict[str, list[float]], dict[str, float]]:
+    """Every method (or RLPF's defaults alone) on problem ``p`` with seed ``s``: peak ratios
+    per accuracy, and seconds."""
     runs: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     spent: dict[str, float] = {}
     start = time.perf_counter()
@@ -234,12 +238,12 @@ def one_seed(p: Problem, s: int) -> tuple[dict[str, list[float]], dict[str, floa
     runs["RLPF modes()"] = (np.array([m.theta for m in modes]), np.array([m.reward for m in modes]))
     spent["RLPF modes()"] = time.perf_counter() - start
     runs["RLPF"] = (t, v)
-    for name, options in VARIANTS.items():
+    for name, options in {} if rlpf_only else VARIANTS.items():
         start = time.perf_counter()
         tv, vv, _ = run_rlpf(p, s, **options)
         spent[name] = time.perf_counter() - start
         runs[name] = (tv, vv)
-    for name, run in (("GRS", run_grs), ("CMA-ES IPOP", run_ipop)):
+    for name, run in () if rlpf_only else (("GRS", run_grs), ("CMA-ES IPOP", run_ipop)):
         start = time.perf_counter()
         runs[name] = run(p, s)
         spent[name] = time.perf_counter() - start
@@ -256,6 +260,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="3 seeds, a tenth of each budget")
     parser.add_argument("--json", help="write the results here")
     parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1))
+    parser.add_argument(
+        "--problems", help="comma-separated prefixes of the problem names (default: all)"
+    )
+    parser.add_argument(
+        "--rlpf-only", action="store_true", help="RLPF's defaults and modes() alone"
+    )
     args = parser.parse_args(argv)
     seeds = 3 if args.quick else args.seeds
     problems = PROBLEMS
@@ -264,13 +274,19 @@ def main(argv: list[str] | None = None) -> int:
             Problem(p.name, p.f, p.bounds, p.optimum, p.n_optima, p.radius, p.budget // 10)
             for p in PROBLEMS
         ]
-    methods = ["RLPF", "RLPF modes()", *VARIANTS, "GRS", "CMA-ES IPOP"]
+    if args.problems:
+        prefixes = args.problems.split(",")
+        problems = [p for p in problems if any(p.name.startswith(x) for x in prefixes)]
+    methods = ["RLPF", "RLPF modes()"]
+    if not args.rlpf_only:
+        methods += [*VARIANTS, "GRS", "CMA-ES IPOP"]
     results: dict[str, dict[str, list[float]]] = {}
     for p in problems:
         ratios = {m: np.zeros((seeds, len(ACCURACIES))) for m in methods}
         seconds = dict.fromkeys(methods, 0.0)
         with ProcessPoolExecutor(args.jobs) as pool:
-            for s, (found, spent) in enumerate(pool.map(one_seed, [p] * seeds, range(seeds))):
+            runs = pool.map(one_seed, [p] * seeds, range(seeds), [args.rlpf_only] * seeds)
+            for s, (found, spent) in enumerate(runs):
                 for m in methods:
                     ratios[m][s] = found[m]
                     seconds[m] += spent[m]

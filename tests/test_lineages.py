@@ -154,14 +154,16 @@ def test_small_basins_are_found_beside_large_ones(seed: int) -> None:
     # Vincent 2D (CEC 2013 F7): 36 equal optima whose basins differ 30-fold in
     # width, so uniform founders land mostly in the large ones. A founder is
     # started only if a valley separates it from the nearest mode found (the
-    # hill-valley test): 28-35 optima on every seed tried (0-9), where
-    # restarting every founder found 21-24.
+    # hill-valley test), and a small run from it starts with a step a quarter
+    # of its distance to the valley, inside its own basin: 32-36 optima on
+    # every seed tried (0-9), where the test without that bound found 28-35
+    # and restarting every founder 21-24.
     opt = rlpf.RLPF([[0.25, 10.0]] * 2, seed=seed)
     for _ in range(10_000):
         x = opt.ask(20)
         opt.tell(x, vincent(x))
     found = opt.modes(min_reward=1.0 - 1e-4)
-    assert len(found) >= 28
+    assert len(found) >= 31
     peaks = np.exp((np.pi / 2 + 2 * np.pi * np.arange(-2, 4)) / 10)
     for m in found:  # each one of the 36
         assert np.min(np.abs(peaks - m.theta[:, None]), axis=1).max() < 1e-3

@@ -67,13 +67,17 @@
 //!   drawn to start is first *probed*: the points [`PROBES`] of the way from
 //!   its tip to the nearest converged mode's are asked one at a time, and
 //!   one whose reward is below both the founder's and the mode's is a valley
-//!   between them: the founder starts. If none is, the founder lies in that
+//!   between them: the founder starts, and a small run from it starts with
+//!   σ0 at most [`VALLEY_SIGMA`] of its distance to the valley, so that its
+//!   first steps stay in the founder's basin rather than falling into the
+//!   mode's. If none is, the founder lies in that
 //!   mode's basin and retires without a run, unless the next run is a large
 //!   one, which searches far beyond its founder's basin. Founders land in
 //!   basins in proportion to their volume, so without the test small basins
 //!   beside large ones are rarely started (Vincent 2D, 36 optima whose
 //!   basins differ 30-fold in width: 21–24 optima found at the CEC budget,
-//!   28–35 with it). A probe is a particle and founds no lineage; it costs at
+//!   28–35 with the test, and 32–36 with the bound on σ0, seeds 0–9). A
+//!   probe is a particle and founds no lineage; it costs at
 //!   most five trials per founder, against the hundreds of a run, and
 //!   probes take at most a fifth of the trials the runs have had, so a
 //!   landscape of one basin, where every founder fails, still restarts.
@@ -200,9 +204,23 @@ pub(crate) enum Probe {
     /// The point [`PROBES`]`[k]` is asked; a reward below the floor (the
     /// worse of the founder's and the mode's) is a valley.
     Pending(Real, u8),
-    /// A valley was found, or the founder starts a large run: it may start.
-    Passed,
+    /// A valley was found, or the founder starts a large run: it may start,
+    /// a small run with σ0 at most this fraction of the width (see
+    /// [`VALLEY_SIGMA`]; [`MAX_SIGMA`] when no valley bounds it).
+    Passed(Real),
 }
+
+/// A founder that passed the hill-valley test starts a small run with σ0 at
+/// most this fraction of its distance to the valley point (a fraction of
+/// the width): the valley is outside its basin, and a step of that size
+/// would leave it for the mode's. Measured on the CEC 2013 Vincent and
+/// Shubert functions at their budgets, the share of optima found at 10⁻⁴
+/// (40 seeds; 20 for the three middle rows): 1/4 0.958 and 0.869; 1/8 0.978
+/// and 0.85 (one Shubert run at 0.44); 1/2 0.931 and 0.864; 1 0.939 and
+/// 0.883; no bound 0.885 and 0.879. On Shubert a larger step can leave a
+/// local optimum's basin for a global one; on Vincent every optimum is
+/// global. bbob's ECDF moves by less than 0.003 at every d.
+pub const VALLEY_SIGMA: Real = 0.25;
 
 /// The points of the hill-valley test, as fractions of the way from the
 /// founder to the mode, in the order they are asked.
@@ -471,7 +489,7 @@ impl Lineages {
                 self.close(o.id, o.generation);
                 if o.generation == PROBE {
                     if let Some(l) = self.live.iter_mut().find(|l| l.id == o.id) {
-                        l.probe = Probe::Passed;
+                        l.probe = Probe::Passed(MAX_SIGMA);
                     }
                 }
             }
@@ -526,21 +544,36 @@ impl Lineages {
     /// founder; otherwise the next point is tested, and after the last the
     /// founder is the mode's basin again: it retires, unless the next run is
     /// a large one, which searches beyond its founder's basin.
-    fn probed(&mut self, j: usize, r: Real) {
+    fn probed(&mut self, j: usize, r: Real, bounds: &Bounds) {
         let Probe::Pending(floor, k) = self.live[j].probe else {
             return;
         };
-        self.live[j].probe =
-            if r < floor || self.next_is_large() && usize::from(k) + 1 == PROBES.len() {
-                Probe::Passed
-            } else if usize::from(k) + 1 < PROBES.len() {
-                Probe::Untested(k + 1)
+        self.live[j].probe = if r < floor {
+            // The valley lies outside the founder's basin: a small run keeps
+            // its first steps well inside that distance.
+            let tip = &self.live[j].tip;
+            let near = self
+                .done
+                .iter()
+                .map(|m| distance2(&m.0, tip, bounds))
+                .fold(Real::INFINITY, Real::min);
+            let cap = VALLEY_SIGMA * PROBES[usize::from(k)] * real::sqrt(near);
+            // (No distance at all is a noisy reward at the mode itself.)
+            Probe::Passed(if cap > 0.0 {
+                real::fmin(cap, MAX_SIGMA)
             } else {
-                self.live.swap_remove(j);
-                self.retired += 1;
-                self.rank();
-                return;
-            };
+                MAX_SIGMA
+            })
+        } else if self.next_is_large() && usize::from(k) + 1 == PROBES.len() {
+            Probe::Passed(MAX_SIGMA)
+        } else if usize::from(k) + 1 < PROBES.len() {
+            Probe::Untested(k + 1)
+        } else {
+            self.live.swap_remove(j);
+            self.retired += 1;
+            self.rank();
+            return;
+        };
     }
 
     /// A new run at `tip` in the regime that has spent fewer trials (the
@@ -594,7 +627,7 @@ impl Lineages {
         if let Some(o) = open.as_ref().filter(|o| o.generation == PROBE) {
             // A probe's θ is a particle, and founds no lineage.
             if let Some(j) = self.index(o.id) {
-                self.probed(j, r);
+                self.probed(j, r, bounds);
             }
             return;
         }
@@ -749,7 +782,12 @@ impl Lineages {
     /// Starts the waiting lineage `f`; returns it.
     fn begin<R: Rng + ?Sized>(&mut self, f: usize, rng: &mut R) -> usize {
         let tip = core::mem::take(&mut self.live[f].tip);
-        let run = self.start(rng, &tip);
+        let mut run = self.start(rng, &tip);
+        if let Probe::Passed(cap) = self.live[f].probe {
+            if !run.large {
+                run.sigma = real::fmin(run.sigma, cap);
+            }
+        }
         self.live[f].tip = tip;
         self.live[f].run = Some(Box::new(run));
         self.rank();
@@ -881,7 +919,8 @@ impl Lineages {
                         Probe::Pending(floor, k) => {
                             l.run.is_none() && floor.is_finite() && usize::from(k) < PROBES.len()
                         }
-                        Probe::Passed => true,
+                        // At most MAX_SIGMA, and above 0: a distance, σ0's bound.
+                        Probe::Passed(cap) => cap > 0.0 && cap <= MAX_SIGMA,
                     }
                     && l.tip.len() == d
                     && bounds.contains(&l.tip)
@@ -1374,7 +1413,18 @@ mod tests {
         assert!(ls.probe(j, &mut x, &b));
         assert!((x[0] - 0.45).abs() < tol(1e-12));
         ls.told(&x, f(x[0]), &b);
-        assert_eq!(ls.live[0].probe, Probe::Passed);
+        // The valley is 0.2 from the founder: a small run from it starts
+        // with σ0 at most a quarter of that.
+        let Probe::Passed(cap) = ls.live[0].probe else {
+            panic!("{:?}", ls.live[0].probe)
+        };
+        assert!((cap - VALLEY_SIGMA * 0.2).abs() < tol(1e-12));
+        assert!(ls.is_consistent(&b, u64::MAX));
+        for forged_cap in [0.0, -1.0, 2.0 * MAX_SIGMA, Real::NAN] {
+            let mut forged = ls.clone();
+            forged.live[0].probe = Probe::Passed(forged_cap);
+            assert!(!forged.is_consistent(&b, u64::MAX), "{forged_cap}");
+        }
         // A passed founder starts without another probe; probes found no lineage.
         assert!(!ls.probe(0, &mut x, &b));
         assert_eq!(ls.counts(), (3, 2));
@@ -1382,7 +1432,8 @@ mod tests {
             ls.ask(&mut rng, &mut x, &b, Boundary::Reflect),
             Drawn::Sampled(_)
         ));
-        assert!(ls.live[0].run.is_some());
+        let run = ls.live[0].run.as_ref().unwrap();
+        assert!(!run.large && run.sigma <= cap);
     }
 
     #[test]
@@ -1400,7 +1451,10 @@ mod tests {
             assert!(ls.probe(0, &mut x, &b));
             ls.told(&x, f(x[0]), &b);
         }
-        assert_eq!((ls.live[0].probe, ls.counts()), (Probe::Passed, (2, 1)));
+        assert_eq!(
+            (ls.live[0].probe, ls.counts()),
+            (Probe::Passed(MAX_SIGMA), (2, 1))
+        );
         // Probes take at most a fifth of the runs' trials: with 10, two.
         let mut ls = converged_at(0.25, &b);
         ls.spent = [10, 0];

@@ -490,16 +490,26 @@ fn nearest_better(
     Some((parent, length))
 }
 
-/// |a − b| without overflow in the squares (halved first, so that a
-/// difference across ±Real::MAX bounds stays finite until the last product).
+/// |a − b| from [`halved`] (the tests' reference; `modes()` keeps the
+/// halved form, which cannot overflow).
+#[cfg(test)]
 fn distance(a: &[Real], b: &[Real]) -> Real {
+    let (big, rms) = halved(a, b);
+    2.0 * big * real::sqrt(rms * a.len() as Real)
+}
+
+/// The distance between `a` and `b` as (h, q): the largest halved
+/// difference |a_k/2 − b_k/2| and the mean square of the differences in
+/// units of it, so that the distance is 2h·√(q·d) and h·√q (a twice the
+/// RMS difference per coordinate) never overflows, however far apart.
+fn halved(a: &[Real], b: &[Real]) -> (Real, Real) {
     let big = a
         .iter()
         .zip(b)
         .map(|(x, y)| real::fabs(x / 2.0 - y / 2.0))
         .fold(0.0, Real::max);
     if big == 0.0 {
-        return 0.0;
+        return (0.0, 0.0);
     }
     let sum: Real = a
         .iter()
@@ -509,7 +519,7 @@ fn distance(a: &[Real], b: &[Real]) -> Real {
             q * q
         })
         .sum();
-    2.0 * big * real::sqrt(sum)
+    (big, sum / a.len() as Real)
 }
 
 /// The squared distance if it is below `bound`, else `None`, summed in
@@ -563,7 +573,11 @@ impl Rlpf {
         };
         let n = self.len();
         // The RMS distance, scaled by each basin's farthest member so that
-        // boxes wider than 1e154 do not overflow the squares.
+        // boxes wider than 1e154 do not overflow the squares, and computed
+        // in units of 2√d (the distance over 2√d is at most the largest
+        // float) so that neither does a distance across a box near the
+        // largest float (found by fuzzing: a NaN spread). The spread itself
+        // saturates at the largest float.
         let mut count = vec![0usize; n];
         let mut far = vec![0.0 as Real; n];
         let members = || {
@@ -571,7 +585,10 @@ impl Rlpf {
                 .iter()
                 .enumerate()
                 .filter(|&(_, &m)| m != NONE)
-                .map(|(i, &m)| (m as usize, distance(self.theta(i), self.theta(m as usize))))
+                .map(|(i, &m)| {
+                    let (big, rms) = halved(self.theta(i), self.theta(m as usize));
+                    (m as usize, big * real::sqrt(rms))
+                })
         };
         for (m, d) in members() {
             count[m] += 1;
@@ -591,7 +608,11 @@ impl Rlpf {
                         theta: self.theta(m).to_vec(),
                         reward: self.reward(m),
                         count: count[m],
-                        spread: far[m] * real::sqrt(sum_sq[m] / count[m] as Real),
+                        spread: real::fmin(
+                            2.0 * real::sqrt(self.dim() as Real)
+                                * (far[m] * real::sqrt(sum_sq[m] / count[m] as Real)),
+                            Real::MAX,
+                        ),
                         index: m,
                     }
                 })
@@ -1002,6 +1023,19 @@ mod tests {
         let modes = opt.modes(None, None).unwrap();
         assert!(modes.iter().all(|m| m.spread.is_finite()), "{modes:?}");
         assert!(modes[0].spread > 0.1 * huge);
+        // Across a box as wide as the largest float, in 64 dimensions, the
+        // distances themselves would overflow (found by fuzzing: a NaN).
+        let d = 64;
+        let max = Real::MAX / 2.0;
+        let mut opt = Rlpf::new(Config::new(&vec![(-max, max); d]).unwrap().seed(1)).unwrap();
+        for (x, r) in [(-max, 1.0), (max, 0.5), (0.0, 0.0)] {
+            opt.tell(&vec![x; d], r).unwrap();
+        }
+        let modes = opt.modes(None, None).unwrap();
+        assert!(
+            modes.iter().all(|m| m.spread.is_finite() && m.spread > 0.0),
+            "{modes:?}"
+        );
         assert_eq!(distance(&[3.0, 0.0], &[0.0, 4.0]), 5.0);
     }
 
