@@ -581,9 +581,10 @@ impl Lineages {
     fn start<R: Rng + ?Sized>(&mut self, rng: &mut R, tip: &[Real]) -> Run {
         let d = tip.len();
         let base = default_population(d);
+        let first = self.started == 0;
         let large = self.next_is_large();
         let (lambda, sigma) = if large {
-            if self.started > 0 {
+            if !first {
                 self.doublings = (self.doublings + 1).min(MAX_DOUBLINGS);
             }
             (base << self.doublings, SIGMA0)
@@ -602,7 +603,7 @@ impl Lineages {
             mean: tip.to_vec(),
             sigma,
             lambda,
-            large: large && self.started > 1,
+            large: large && !first,
             c: eye.clone(),
             a: eye.clone(),
             a_inv: eye,
