@@ -718,7 +718,7 @@ impl Lineages {
         }));
         let y = &mut run.ys[start..];
         let length = real::sqrt(lower_norm2(&run.a_inv, y));
-        let cap = real::sqrt(d as Real) + 2.0 * d as Real / (d as Real + 2.0);
+        let cap = step_cap(d);
         if length > cap {
             y.iter_mut().for_each(|v| *v *= cap / length);
         }
@@ -821,7 +821,11 @@ impl Lineages {
     }
 
     /// Recomputes what a checkpoint does not store: each run's Cholesky
-    /// factor. False if some C has none (a damaged checkpoint).
+    /// factor. False if some C has none, or if a step of its generation is
+    /// longer in that metric than the cap it was clipped to (a damaged
+    /// checkpoint: C changes only as the steps clear; found by fuzzing, a
+    /// forged step far beyond the cap overflowed the paths). A thousandth
+    /// of slack covers the rounding of the clip.
     #[cfg(feature = "serde")]
     pub(crate) fn rederive(&mut self) -> bool {
         self.live
@@ -831,7 +835,12 @@ impl Lineages {
                 let d = run.mean.len();
                 run.a.resize(d * d, 0.0);
                 run.a_inv.resize(d * d, 0.0);
+                let cap = 1.001 * step_cap(d);
                 cholesky(&run.c, &mut run.a, &mut run.a_inv)
+                    && run
+                        .ys
+                        .chunks_exact(d)
+                        .all(|y| lower_norm2(&run.a_inv, y) <= cap * cap)
             })
     }
 
@@ -973,6 +982,12 @@ fn range(rs: impl IntoIterator<Item = Real>) -> (Real, Real) {
         .fold((Real::INFINITY, Real::NEG_INFINITY), |(lo, hi), r| {
             (lo.min(r), hi.max(r))
         })
+}
+
+/// The longest step a told child keeps, in C's metric: √d + 2d/(d + 2), as
+/// for an injected solution (see the module).
+fn step_cap(d: usize) -> Real {
+    real::sqrt(d as Real) + 2.0 * d as Real / (d as Real + 2.0)
 }
 
 /// Generations over which a flat range of rewards retires a run: 10 + ⌈30d/λ⌉.
@@ -1435,6 +1450,50 @@ mod tests {
         ));
         let run = ls.live[0].run.as_ref().unwrap();
         assert!(!run.large && run.sigma <= cap);
+    }
+
+    #[test]
+    #[cfg(feature = "serde")]
+    fn a_step_beyond_its_cap_is_refused_on_restore() {
+        // Every state valid calls leave keeps its steps within the cap (the
+        // far children below are clipped to it); a forged step beyond it is
+        // refused (found by fuzzing: −f64::MAX overflowed the paths).
+        let b = Bounds::new(&[(-5.0, 5.0); 3]).unwrap();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+        let mut ls = Lineages::default();
+        ls.told(&[1.0, 2.0, 3.0], -14.0, &b);
+        let mut x = [0.0; 3];
+        let mut longest: Real = 0.0;
+        for i in 0..400 {
+            ls.ask(&mut rng, &mut x, &b, Boundary::Reflect);
+            if i % 7 == 0 {
+                x = [-5.0, 5.0, -5.0];
+            }
+            ls.told(&x, -x.iter().map(|v| v * v).sum::<Real>(), &b);
+            let mut copy = ls.clone();
+            assert!(copy.rederive() && copy == ls, "trial {i}");
+            for run in ls.live.iter().filter_map(|l| l.run.as_ref()) {
+                for y in run.ys.chunks_exact(3) {
+                    longest = longest.max(real::sqrt(lower_norm2(&run.a_inv, y)));
+                }
+            }
+        }
+        assert!(longest > 0.999 * step_cap(3), "{longest}");
+        let j = ls
+            .live
+            .iter()
+            .position(|l| l.run.as_ref().is_some_and(|r| !r.rs.is_empty()));
+        let j = j.expect("a generation under way");
+        for (y0, ok) in [(Real::MIN, false), (0.0, true)] {
+            let mut forged = ls.clone();
+            forged.live[j].run.as_mut().unwrap().ys[0] = y0;
+            assert_eq!(forged.rederive(), ok, "{y0}");
+        }
+        let mut forged = ls.clone();
+        let run = forged.live[j].run.as_mut().unwrap();
+        let scale = 1.01 * step_cap(3) / real::sqrt(lower_norm2(&run.a_inv, &run.ys[..3]));
+        run.ys[..3].iter_mut().for_each(|v| *v *= scale);
+        assert!(!forged.rederive());
     }
 
     #[test]

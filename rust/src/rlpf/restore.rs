@@ -34,7 +34,8 @@ impl Rlpf {
         // Each lineage's factor of C, recomputed as every update made it.
         if self.lineages.as_mut().is_some_and(|l| !l.rederive()) {
             return Err(Error::Decode {
-                reason: "a lineage's covariance is not positive definite",
+                reason:
+                    "a lineage's covariance is not positive definite, or a step is beyond its cap",
             });
         }
         Ok(self)
