@@ -62,6 +62,20 @@
 //!   before any doubled population: bbob's ECDF at 1000·d, three seeds,
 //!   was 0.004–0.018 lower at d = 2, 3, 5, 10, and the step ellipsoid f7
 //!   at d = 10 reached 0.37 of its targets instead of 0.70.)
+//! - **Runs that cannot catch up.** Once a run has a full window of
+//!   generations (as for the flat test), it retires when the most its
+//!   rewards can still reach is below another lineage's tip: the window's
+//!   best plus the larger of twice ([`DOMINATED_MARGIN`]) the improvement a
+//!   geometric convergence at the window's rate has still to come, and the
+//!   window's range. A local search in a worse basin then stops after about
+//!   a window rather than refining its optimum to [`TOL_X`], and its trials
+//!   go to the next runs. Its tip is no converged mode (founders are not
+//!   tested against it). (Shubert 2D, 18 optima among 760: 0.87 of them
+//!   found at the CEC budget, 40 seeds, before, 0.93 after; bbob at 1000·d,
+//!   three seeds, +0.006 / +0.001 / +0.006 / +0.002 at d = 2 / 3 / 5 / 10,
+//!   most of it on f20–f24. With the range alone a run approaching an
+//!   optimum at the bound slowly retired short of it; with the series
+//!   alone, runs to optima as good as the best did.)
 //! - **Founders in a basin already found** (the hill-valley test of
 //!   HillVallEA, Maree et al. 2018). Once some run has converged, a founder
 //!   drawn to start is first *probed*: the points [`PROBES`] of the way from
@@ -91,7 +105,8 @@
 //! [`crate::local_scale`].
 //!
 //! Cost: O(d²) per ask and tell (A·z, A⁻¹·y) and O(μd² + d³) per generation
-//! of λ ≥ 4 + ⌊3 ln d⌋ tells (the covariance update and its Cholesky factor);
+//! of λ ≥ 4 + ⌊3 ln d⌋ tells (the covariance update and its Cholesky factor;
+//! O(MAX_LIVE + d/λ) for the ceiling's test against the other tips);
 //! O(MAX_LIVE) when a tip changes (the ranking). Memory: O(d) per lineage
 //! that has not started (and two for its probe), 3d² + (λ + 3)d + λ words for one that has (C, A,
 //! A⁻¹; mean and paths; the generation's steps and rewards), and five words
@@ -149,6 +164,12 @@ pub const MAX_DOUBLINGS: u32 = 8;
 pub const DUPLICATE_STEPS: Real = 3.0;
 /// …once its step is below this fraction of the width.
 pub const DUPLICATE_SIGMA: Real = 0.01;
+/// A run whose rewards, projected on, stay below another lineage's tip
+/// retires (see the module and `Run::ceiling`): the projection adds this
+/// many times the improvement a geometric convergence still has to come.
+/// (1 gave the CEC 2013 peak ratios of 2 to 0.003 over 40 seeds; the larger
+/// margin is the safer.)
+pub const DOMINATED_MARGIN: Real = 2.0;
 /// The most open asks remembered, as in [`crate::local_scale::MAX_PENDING`].
 pub const MAX_PENDING: usize = 1 << 12;
 
@@ -744,7 +765,10 @@ impl Lineages {
         run.generation(&mut self.work, lin.reward, bounds);
         let converged = run.finished(d, lin.reward);
         let step = run.step();
-        if !(converged || step < DUPLICATE_SIGMA && self.duplicate(j, step, bounds)) {
+        let retire = converged
+            || step < DUPLICATE_SIGMA && self.duplicate(j, step, bounds)
+            || self.dominated(j, d);
+        if !retire {
             return false;
         }
         let done = self.live.swap_remove(j);
@@ -757,6 +781,19 @@ impl Lineages {
         self.retired += 1;
         self.rank();
         true
+    }
+
+    /// Whether the run of lineage `j` cannot catch up with the best tip of the
+    /// other lineages, live or converged ([`Run::ceiling`]).
+    fn dominated(&self, j: usize, d: usize) -> bool {
+        let Some(ceiling) = self.live[j].run.as_ref().and_then(|r| r.ceiling(d)) else {
+            return false;
+        };
+        let others = self.live.iter().enumerate().filter(|&(i, _)| i != j);
+        others
+            .map(|(_, l)| l.reward)
+            .chain(self.done.iter().map(|m| m.1))
+            .any(|r| r > ceiling)
     }
 
     /// Whether lineage `j`, with step length `step`, has come within
@@ -1140,6 +1177,31 @@ impl Run {
         self.open = 0;
     }
 
+    /// The most the run's rewards can still reach, once a whole window of
+    /// generations is in: the best of the window, plus the larger of
+    /// [`DOMINATED_MARGIN`] times the improvement still to come at the rate
+    /// the window's range shrinks from its first half to its last (a
+    /// geometric series: q/(1 − q) times the last half's range, with q the
+    /// ratio of the two ranges) and the window's whole range. None while the
+    /// window fills, or if the range does not shrink. The series bounds a run
+    /// that converges slowly (a slope to an optimum at the bound), whose
+    /// window spans little of the way still to go; the range bounds one that
+    /// converges fast, where the rate is estimated from few distinct values
+    /// (runs to optima as good as the best, on the niching functions).
+    fn ceiling(&self, d: usize) -> Option<Real> {
+        let w = flat_generations(d, self.lambda) as usize;
+        if self.history.len() != 2 * w {
+            return None;
+        }
+        // The history holds each generation's best and worst, oldest first.
+        let half = w / 2;
+        let (lo1, hi1) = range(self.history.range(..2 * half).copied());
+        let (lo2, hi2) = range(self.history.range(2 * (w - half)..).copied());
+        let q = (hi2 - lo2) / (hi1 - lo1);
+        let (lo, hi) = range(self.history.iter().copied());
+        (q < 1.0).then(|| hi + Real::max(DOMINATED_MARGIN * (hi2 - lo2) * q / (1.0 - q), hi - lo))
+    }
+
     /// Whether the run is done: collapsed, flat, ill-conditioned or stalled.
     fn finished(&self, d: usize, tip: Real) -> bool {
         let flat = self.history.len() as u64 == 2 * flat_generations(d, self.lambda) && {
@@ -1450,6 +1512,93 @@ mod tests {
         ));
         let run = ls.live[0].run.as_ref().unwrap();
         assert!(!run.large && run.sigma <= cap);
+    }
+
+    /// A run of λ0 in 1-D whose window holds generations g0, g0 + 1, … of a
+    /// geometric convergence to 1: best 1 − ρ^g, worst 1 − (1 + c)ρ^g.
+    fn converging(rho: Real, c: Real, g0: i32) -> Run {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+        let mut run = Lineages::default().start(&mut rng, &[0.5]);
+        let w = flat_generations(1, run.lambda) as i32;
+        run.history = (g0..g0 + w)
+            .flat_map(|g| {
+                let gap = real::pow(rho, g as Real);
+                [1.0 - gap, 1.0 - (1.0 + c) * gap]
+            })
+            .collect();
+        run
+    }
+
+    #[test]
+    fn the_ceiling_bounds_a_geometric_convergence() {
+        // Fast or slow, with little or much spread in a generation, the
+        // ceiling is at least the limit 1; it comes close to it once the
+        // convergence is fast and under way.
+        for rho in [0.1, 0.5, 0.8, 0.95, 0.99, 0.999] {
+            for c in [0.0, 0.01, 1.0, 10.0] {
+                for g0 in [0, 10, 50] {
+                    // (None when the whole window rounds to 1: flat.)
+                    let flat = real::pow(rho, g0 as Real) < tol(1e-15);
+                    match converging(rho, c, g0).ceiling(1) {
+                        Some(top) => assert!(top >= 1.0, "ρ {rho}, c {c}, from {g0}: {top}"),
+                        None => assert!(flat, "ρ {rho}, c {c}, from {g0}"),
+                    }
+                }
+            }
+        }
+        let top = converging(0.5, 1.0, 20).ceiling(1).unwrap();
+        assert!(top < 1.0 + 1e-5, "{top}");
+        // A window not yet full, or a range that does not shrink (a run on
+        // its way, at any speed), has none.
+        let mut run = converging(0.5, 1.0, 0);
+        run.history.drain(..2);
+        assert_eq!(run.ceiling(1), None);
+        run.history = (0..2 * flat_generations(1, run.lambda))
+            .map(|i| i as Real)
+            .collect();
+        assert_eq!(run.ceiling(1), None);
+    }
+
+    #[test]
+    fn a_run_in_a_worse_basin_retires_before_it_converges() {
+        // Peaks at 0.25 (0, a converged mode) and 0.75 (`low`), a valley
+        // between. A founder at 0.8 passes its probe and runs; with `low`
+        // = −0.5 it cannot catch up with the mode and retires while its step
+        // is still far above TOL_X, as no converged mode, in a fraction of
+        // the trials it takes to converge when `low` = 0, an optimum as good.
+        let b = Bounds::new(&[(0.0, 1.0)]).unwrap();
+        for seed in 5..9 {
+            let mut spent = [0; 2];
+            for (low, dominated) in [(-0.5, true), (0.0, false)] {
+                let f = |x: Real| {
+                    Real::max(
+                        -20.0 * (x - 0.25) * (x - 0.25),
+                        low - 20.0 * (x - 0.75) * (x - 0.75),
+                    )
+                };
+                let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+                let mut ls = converged_at(0.25, &b);
+                ls.told(&[0.8], f(0.8), &b);
+                let id = ls.live[0].id;
+                let (mut x, mut step, mut trials) = ([0.0], MAX_SIGMA, 0);
+                while let Some(j) = ls.index(id) {
+                    step = ls.live[j].run.as_ref().map_or(step, |r| r.step());
+                    ls.ask(&mut rng, &mut x, &b, Boundary::Reflect);
+                    ls.told(&x, f(x[0]), &b);
+                    trials += 1;
+                    assert!(trials < 10_000 && ls.is_consistent(&b, u64::MAX));
+                }
+                assert_eq!(ls.done.len(), if dominated { 1 } else { 2 }, "low {low}");
+                if dominated {
+                    assert!(step > 5e-5, "step {step} after {trials} trials");
+                } else {
+                    assert!((ls.done[1].0[0] - 0.75).abs() < tol(1e-5));
+                }
+                spent[usize::from(dominated)] = trials;
+            }
+            // (f64 converges to its TOL_X in 289–337 trials, f32 in 124–157.)
+            assert!(3 * spent[1] < 2 * spent[0], "seed {seed}: {spent:?}");
+        }
     }
 
     #[test]
