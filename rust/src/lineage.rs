@@ -165,10 +165,11 @@ pub const DUPLICATE_STEPS: Real = 3.0;
 /// …once its step is below this fraction of the width.
 pub const DUPLICATE_SIGMA: Real = 0.01;
 /// A run whose rewards, projected on, stay below another lineage's tip
-/// retires (see the module and `Run::ceiling`): the projection adds this
-/// many times the improvement a geometric convergence still has to come.
-/// (1 gave the CEC 2013 peak ratios of 2 to 0.003 over 40 seeds; the larger
-/// margin is the safer.)
+/// retires (see the module and `Run::ceiling`): the projection adds the
+/// larger of this many times the improvement a geometric convergence still
+/// has to come and the window's range (once). (A margin of 1 gave peak
+/// ratios within 0.003 of these on the CEC 2013 niching functions, 40
+/// seeds; the larger margin is the safer.)
 pub const DOMINATED_MARGIN: Real = 2.0;
 /// The most open asks remembered, as in [`crate::local_scale::MAX_PENDING`].
 pub const MAX_PENDING: usize = 1 << 12;
@@ -859,10 +860,13 @@ impl Lineages {
 
     /// Recomputes what a checkpoint does not store: each run's Cholesky
     /// factor. False if some C has none, or if a step of its generation is
-    /// longer in that metric than the cap it was clipped to (a damaged
-    /// checkpoint: C changes only as the steps clear; found by fuzzing, a
-    /// forged step far beyond the cap overflowed the paths). A thousandth
-    /// of slack covers the rounding of the clip.
+    /// more than twice as long in that metric as the cap it was clipped to
+    /// (a damaged checkpoint: C changes only as the steps clear; found by
+    /// fuzzing, a forged step far beyond the cap overflowed the paths). Twice,
+    /// not exactly: after a factorisation that failed, C is reset to A·Aᵀ,
+    /// whose factor rebuilt here matches the run's A only to rounding, and
+    /// near the condition limit in f32 that moves a length by tens of
+    /// percent.
     #[cfg(feature = "serde")]
     pub(crate) fn rederive(&mut self) -> bool {
         self.live
@@ -872,7 +876,7 @@ impl Lineages {
                 let d = run.mean.len();
                 run.a.resize(d * d, 0.0);
                 run.a_inv.resize(d * d, 0.0);
-                let cap = 1.001 * step_cap(d);
+                let cap = 2.0 * step_cap(d);
                 cholesky(&run.c, &mut run.a, &mut run.a_inv)
                     && run
                         .ys
@@ -1296,6 +1300,10 @@ mod tests {
                 let r = f(x);
                 best = best.max(r);
                 ls.told(x, r, b);
+                // Every state these runs reach restores: its factors rebuild
+                // and its steps lie within their cap in them.
+                #[cfg(feature = "serde")]
+                assert!(ls.clone().rederive(), "a reachable state refused");
             }
         }
         best
@@ -1605,8 +1613,9 @@ mod tests {
     #[cfg(feature = "serde")]
     fn a_step_beyond_its_cap_is_refused_on_restore() {
         // Every state valid calls leave keeps its steps within the cap (the
-        // far children below are clipped to it); a forged step beyond it is
-        // refused (found by fuzzing: −f64::MAX overflowed the paths).
+        // children from the tails of the distribution are clipped to it); a
+        // forged step far beyond it is refused (found by fuzzing: the most
+        // negative float overflowed the paths).
         let b = Bounds::new(&[(-5.0, 5.0); 3]).unwrap();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
         let mut ls = Lineages::default();
@@ -1615,9 +1624,6 @@ mod tests {
         let mut longest: Real = 0.0;
         for i in 0..400 {
             ls.ask(&mut rng, &mut x, &b, Boundary::Reflect);
-            if i % 7 == 0 {
-                x = [-5.0, 5.0, -5.0];
-            }
             ls.told(&x, -x.iter().map(|v| v * v).sum::<Real>(), &b);
             let mut copy = ls.clone();
             assert!(copy.rederive() && copy == ls, "trial {i}");
@@ -1635,12 +1641,12 @@ mod tests {
         let j = j.expect("a generation under way");
         for (y0, ok) in [(Real::MIN, false), (0.0, true)] {
             let mut forged = ls.clone();
-            forged.live[j].run.as_mut().unwrap().ys[0] = y0;
+            forged.live[j].run.as_mut().unwrap().ys[..3].fill(y0);
             assert_eq!(forged.rederive(), ok, "{y0}");
         }
         let mut forged = ls.clone();
         let run = forged.live[j].run.as_mut().unwrap();
-        let scale = 1.01 * step_cap(3) / real::sqrt(lower_norm2(&run.a_inv, &run.ys[..3]));
+        let scale = 2.01 * step_cap(3) / real::sqrt(lower_norm2(&run.a_inv, &run.ys[..3]));
         run.ys[..3].iter_mut().for_each(|v| *v *= scale);
         assert!(!forged.rederive());
     }

@@ -35,7 +35,7 @@ impl Rlpf {
         if self.lineages.as_mut().is_some_and(|l| !l.rederive()) {
             return Err(Error::Decode {
                 reason:
-                    "a lineage's covariance is not positive definite, or a step is beyond its cap",
+                    "a lineage's covariance is not positive definite, or a step exceeds its clip",
             });
         }
         Ok(self)
