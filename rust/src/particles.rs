@@ -110,6 +110,12 @@ impl ParticleSet {
         &self.rewards
     }
 
+    /// The rewards, to forge a state in tests.
+    #[cfg(test)]
+    pub(crate) fn rewards_mut(&mut self) -> &mut [Real] {
+        &mut self.rewards
+    }
+
     /// Replaces the set by the particles at `indices` (repeats allowed),
     /// using `spare` as the new storage so that no allocation is needed once
     /// it has grown; `spare` receives the old storage.

@@ -215,6 +215,20 @@ impl Rlpf {
             {
                 return bad("the resampling counters do not match the particle count");
             }
+            // A particle told since the last resampling is weighted by its own
+            // reward, and that resampling's copies share one (found by
+            // fuzzing: a particle's reward negated with its best, so that a
+            // later checkpoint's best matched no particle).
+            let (copies, since) = sir.effective.split_at(sir.resampled_len);
+            let same = |a: &Real, b: &Real| a.to_bits() == b.to_bits();
+            if !since
+                .iter()
+                .zip(&rewards[sir.resampled_len..])
+                .all(|(a, b)| same(a, b))
+                || copies.windows(2).any(|w| !same(&w[0], &w[1]))
+            {
+                return bad("the effective rewards do not match the rewards told");
+            }
         }
         // The best particle: until the first resampling it is the first
         // particle with the highest reward; after, no particle beats it.
@@ -538,6 +552,33 @@ mod tests {
         told_only.tell(&[0.5, 0.5], 1.0).unwrap();
         assert_eq!((told_only.trials(), told_only.told()), (0, 1));
         assert!(Rlpf::from_bytes(&told_only.to_bytes()).is_ok());
+    }
+
+    #[test]
+    fn effective_rewards_follow_the_rewards_told() {
+        // Before and after resamplings: a particle's reward moved apart from
+        // its effective one, or one copy's from the others', is refused.
+        for trials in [1, 300] {
+            let opt = run(sir(cfg()), trials);
+            let sir = opt.sir.as_ref().unwrap();
+            assert_eq!(sir.resamplings > 0, trials == 300);
+            let n = opt.len();
+            // (As the fuzzer's input did: the best moved with the reward.)
+            assert!(refused(forged(&opt, |s| {
+                let r = &mut s.particles.rewards_mut()[n - 1];
+                *r = -*r;
+                if s.best.as_ref().is_some_and(|b| b.reward == -*r) {
+                    s.best.as_mut().unwrap().reward = *r;
+                }
+            })));
+            if sir.resampled_len >= 2 {
+                assert!(refused(forged(&opt, |s| s
+                    .sir
+                    .as_mut()
+                    .unwrap()
+                    .effective[0] += 1.0)));
+            }
+        }
     }
 
     #[test]
