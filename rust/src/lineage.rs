@@ -538,11 +538,7 @@ impl Lineages {
             return false;
         }
         let tip = &self.live[f].tip;
-        let Some((mode, r)) = self
-            .done
-            .iter()
-            .min_by(|a, b| distance2(&a.0, tip, bounds).total_cmp(&distance2(&b.0, tip, bounds)))
-        else {
+        let Some(((mode, r), _)) = self.nearest_mode(tip, bounds) else {
             return false;
         };
         let a = PROBES[usize::from(next)];
@@ -562,6 +558,15 @@ impl Lineages {
         true
     }
 
+    /// The converged mode nearest to `theta` (the first of equals), with its
+    /// squared distance in units of each width.
+    fn nearest_mode(&self, theta: &[Real], bounds: &Bounds) -> Option<(&(Vec<Real>, Real), Real)> {
+        self.done
+            .iter()
+            .map(|m| (m, distance2(&m.0, theta, bounds)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+    }
+
     /// A probe of lineage `j` told with reward `r`: a valley passes the
     /// founder; otherwise the next point is tested, and after the last the
     /// founder is the mode's basin again: it retires, unless the next run is
@@ -573,12 +578,9 @@ impl Lineages {
         self.live[j].probe = if r < floor {
             // The valley lies outside the founder's basin: a small run keeps
             // its first steps well inside that distance.
-            let tip = &self.live[j].tip;
             let near = self
-                .done
-                .iter()
-                .map(|m| distance2(&m.0, tip, bounds))
-                .fold(Real::INFINITY, Real::min);
+                .nearest_mode(&self.live[j].tip, bounds)
+                .map_or(Real::INFINITY, |(_, d2)| d2);
             let cap = VALLEY_SIGMA * PROBES[usize::from(k)] * real::sqrt(near);
             // (No distance at all is a noisy reward at the mode itself.)
             Probe::Passed(if cap > 0.0 {
