@@ -13,7 +13,8 @@
 //!   particles of a run on the sphere (the approximate search of high
 //!   dimensions beyond 4096 particles).
 //! - `modes`: one `modes()` over 2·10^4 and 2·10^5 particles of a run on
-//!   Himmelblau's function (d = 2).
+//!   Himmelblau's function (d = 2), and over 20 θ told 1000 times each with
+//!   noisy rewards (`modes/d2-copies/20000`).
 //!
 //! Every reported time is per element (one push, one inversion, one trial).
 
@@ -224,6 +225,22 @@ fn modes(c: &mut Criterion) {
             b.iter(|| black_box(opt.modes(None, None).unwrap()));
         });
     }
+    // Repeated trials of the same policies, as noisy returns are re-evaluated:
+    // 20 θ told 1000 times each, with noisy rewards.
+    let mut opt = Rlpf::new(Config::new(&[(-6.0, 6.0), (-6.0, 6.0)]).unwrap().seed(1)).unwrap();
+    let mut r = rng(6);
+    let mut thetas = vec![0.0; 2 * 20];
+    opt.ask_batch_into(&mut thetas, 20).unwrap();
+    for _ in 0..1000 {
+        let rewards: Vec<Real> = thetas
+            .chunks_exact(2)
+            .map(|t| himmelblau(t) + r.random::<Real>())
+            .collect();
+        opt.tell_batch(&thetas, &rewards).unwrap();
+    }
+    group.bench_function(BenchmarkId::new("d2-copies", 20_000), |b| {
+        b.iter(|| black_box(opt.modes(None, None).unwrap()));
+    });
     group.finish();
 }
 

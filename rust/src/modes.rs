@@ -405,7 +405,10 @@ impl<'a> Tree<'a> {
         best: &mut (u32, Real),
     ) {
         let node = &self.nodes[id as usize];
-        if node.min_rank >= limit {
+        // Nothing is nearer than a copy of `q` already found: without this,
+        // k particles told at one θ would cost O(k) a query (every split
+        // plane through them is at distance 0), so O(k²) in all.
+        if node.min_rank >= limit || best.1 == 0.0 {
             return;
         }
         if node.left == NONE {
@@ -836,6 +839,11 @@ mod tests {
             x.push(next());
         }
         x.extend_from_slice(&[0.5, 0.5, 0.5, 0.5]);
+        // Many copies of one point and of one coordinate, as repeated trials
+        // of one θ and clipped samples leave them: a copy found ends a search.
+        for i in 0..300 {
+            x.extend_from_slice(&[0.3, if i % 2 == 0 { 0.3 } else { next() }]);
+        }
         let n = x.len() / 2;
         let rank: Vec<u32> = (0..n as u32).map(|i| (i * 7919) % n as u32).collect();
         let tree = Tree::new(&x, 2, &rank);
