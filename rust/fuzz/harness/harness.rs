@@ -325,7 +325,9 @@ fn check_with(opt: &Rlpf, model: Option<&Model>, modes: bool) {
     // calls made: a restored state may hold a NaN in a field it does not use
     // (the best reward before any tell), which the other checks judge by effect.
     if model.is_some() {
-        assert!(*opt == opt.clone(), "the state holds a NaN: {opt:?}");
+        #[allow(clippy::eq_op)] // the point: NaN != NaN (no field compares by address)
+        let equal = *opt == *opt;
+        assert!(equal, "the state holds a NaN: {opt:?}");
     }
     let bounds = opt.config().bounds();
     assert_eq!(opt.cdf().len(), n, "CDF length");
@@ -446,10 +448,12 @@ fn check_asks(opt: &Rlpf, thetas: &[Real]) {
 /// A rejected call must leave everything, the generator included, unchanged.
 fn unchanged(opt: &Rlpf, before: &Rlpf, e: &Error) {
     assert!(!e.to_string().is_empty());
-    // The bytes hold the whole state, bit for bit: `==` would miss a zero
-    // whose sign flipped, and flag a NaN the state holds in a field it does
-    // not use, which a restored state may.
-    if opt.to_bytes() != before.to_bytes() {
+    // The checkpoint's payload holds the whole state, bit for bit: `==` would
+    // miss a zero whose sign flipped, and flag a NaN the state holds in a
+    // field it does not use, which a restored state may. (The payload
+    // without the frame, whose checksum over every byte is derived from it.)
+    let payload = |o: &Rlpf| postcard::to_allocvec(o).expect("a state serialises");
+    if payload(opt) != payload(before) {
         trace!("before {before:?}\nafter  {opt:?}");
         panic!("a rejected call ({e}) changed the state");
     }
