@@ -12,7 +12,11 @@
 //!   tip: one run at a time, as in IPOP-CMA-ES, for one trial per ask and
 //!   for batches up to 2λ (one generation takes the whole batch). A batch
 //!   larger than that runs several lineages at once, each with its own
-//!   generation. When none runs, the next starts from a waiting founder
+//!   generation. Batches smaller than λ round the generation to whole
+//!   batches: one that would carry it further past λ than it is short of λ
+//!   ends it first (batches of 10 at λ = 12, d = 20, make generations of 10,
+//!   not 20: 0.501 → 0.563 of the bbob ECDF at d = 20, against CMA-ES
+//!   IPOP's 0.531). When none runs, the next starts from a waiting founder
 //!   drawn by the rank of its tip with the CMA-ES log-rank weights
 //!   ln(n + ½) − ln i: restarts favour what exploration found best without
 //!   all starting in the one basin where the best founders crowd. Pressure
@@ -419,6 +423,23 @@ impl Lineages {
         bounds: &Bounds,
         boundary: Boundary,
     ) -> Drawn {
+        self.ask_of_batch(rng, out, bounds, boundary, 1)
+    }
+
+    /// As [`Lineages::ask`], for an ask with `left` asks of its batch still
+    /// to come, itself included: a batch that would carry the running
+    /// generation further past λ than it is short of λ (and that finds at
+    /// least half of λ told, none out) ends the generation first, so that
+    /// generations round to whole batches (batches of 10 at λ = 12 make
+    /// generations of 10, not 20).
+    pub(crate) fn ask_of_batch<R: Rng + ?Sized>(
+        &mut self,
+        rng: &mut R,
+        out: &mut [Real],
+        bounds: &Bounds,
+        boundary: Boundary,
+        left: u64,
+    ) -> Drawn {
         // Lines 14–17: the running lineage with the best tip, its generation
         // ended first if λ children are in; once 2λ are out, the next one
         // with room, or a new run, so that a batch larger than 2λ runs
@@ -438,7 +459,10 @@ impl Lineages {
             let (told, open, lambda) = self.live[b].run.as_ref().map_or((0, 0, 0), |r| {
                 (r.rs.len() as u64, r.open, u64::from(r.lambda))
             });
-            if told >= lambda && self.conclude(b, bounds) {
+            let rounded = open == 0
+                && told >= lambda.div_ceil(2).max(2)
+                && (2 * told).saturating_add(left) > 2 * lambda;
+            if (told >= lambda || rounded) && self.conclude(b, bounds) {
                 continue;
             }
             if told + open < 2 * lambda {
@@ -750,7 +774,8 @@ impl Lineages {
         // A generation ends once λ children are told and none of it is still
         // out, so a batch larger than λ makes one generation; an ask once λ
         // are told ends it too (see `ask`), so asks never told back, or kept
-        // out by parallel workers, do not hold it up.
+        // out by parallel workers, do not hold it up, and so does a batch
+        // that would carry it too far past λ (see `ask_of_batch`).
         let ready = run.rs.len() as u64 >= u64::from(run.lambda) && run.open == 0;
         if !(ready && self.conclude(j, bounds)) && better {
             self.rank();
@@ -1295,8 +1320,8 @@ mod tests {
             if !ls.can_exploit() {
                 break;
             }
-            for x in xs.chunks_exact_mut(d) {
-                ls.ask(rng, x, b, Boundary::Reflect);
+            for (i, x) in xs.chunks_exact_mut(d).enumerate() {
+                ls.ask_of_batch(rng, x, b, Boundary::Reflect, (batch - i) as u64);
             }
             for x in xs.chunks_exact(d) {
                 let r = f(x);
@@ -1747,6 +1772,36 @@ mod tests {
         }
         let run = ls.live[0].run.as_ref().unwrap();
         assert_eq!((run.open, run.generation, run.rs.len()), (0, 1, 0));
+    }
+
+    #[test]
+    fn generations_round_to_whole_batches() {
+        // λ = 6 in 2D. A batch of 5 told, then a batch of 5 more would make
+        // a generation of 10: the generation of 5 ends first. A single ask
+        // in its place goes on to 6, and batches of 3 make generations of 6.
+        let b = Bounds::new(&[(-1.0, 1.0); 2]).unwrap();
+        let f = |x: &[Real]| -(x[0] * x[0] + x[1] * x[1]);
+        for (batch, next, want) in [(5, 5, (1, 0, 1)), (5, 1, (0, 5, 1)), (3, 3, (0, 3, 1))] {
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+            let mut ls = Lineages::default();
+            ls.told(&[0.5, 0.5], -0.5, &b);
+            let mut xs = alloc::vec![0.0; 2 * batch];
+            for (i, x) in xs.chunks_exact_mut(2).enumerate() {
+                ls.ask_of_batch(&mut rng, x, &b, Boundary::Reflect, (batch - i) as u64);
+            }
+            for x in xs.chunks_exact(2) {
+                ls.told(x, f(x), &b);
+            }
+            let run = ls.live[0].run.as_ref().unwrap();
+            assert_eq!((run.lambda, run.generation, run.rs.len()), (6, 0, batch));
+            ls.ask_of_batch(&mut rng, &mut [0.0; 2], &b, Boundary::Reflect, next);
+            let run = ls.live[0].run.as_ref().unwrap();
+            assert_eq!(
+                (run.generation, run.rs.len(), run.open),
+                want,
+                "{batch} {next}"
+            );
+        }
     }
 
     #[test]

@@ -23,7 +23,7 @@ impl Rlpf {
             .config
             .schedule
             .p_explore(self.trials + 1, self.config.initial_length());
-        self.step(theta, p);
+        self.step(theta, p, 1);
         Ok(())
     }
 
@@ -32,7 +32,7 @@ impl Rlpf {
         check_probability("p_explore", p_explore)?;
         check_len("theta", theta.len(), self.dim())?;
         check_count("more asks", self.trials, 1)?;
-        self.step(theta, p_explore);
+        self.step(theta, p_explore, 1);
         Ok(())
     }
 
@@ -66,18 +66,20 @@ impl Rlpf {
         }
     }
 
-    /// One draw of lines 4–20.
-    fn step(&mut self, theta: &mut [Real], p_explore: Real) {
+    /// One draw of lines 4–20, with `left` draws of its batch still to
+    /// come, itself included.
+    fn step(&mut self, theta: &mut [Real], p_explore: Real, left: usize) {
         self.trials += 1;
         let (explored, sigma) = if self.decide(p_explore) {
             self.explore(theta);
             (true, None)
         } else if let Some(lineages) = &mut self.lineages {
-            match lineages.ask(
+            match lineages.ask_of_batch(
                 &mut self.rng,
                 theta,
                 &self.config.bounds,
                 self.config.boundary,
+                left as u64,
             ) {
                 Drawn::Sampled(sigma) => (false, Some(sigma)),
                 Drawn::Probed => (false, None),
@@ -142,7 +144,7 @@ impl Rlpf {
             }
             _ => {
                 for (j, row) in thetas.chunks_exact_mut(d).enumerate() {
-                    self.step(row, p(j));
+                    self.step(row, p(j), m - j);
                 }
                 return Ok(());
             }
