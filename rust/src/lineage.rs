@@ -416,23 +416,14 @@ impl Lineages {
     /// distribution, m + σ·A·z per dimension scaled by the
     /// width, into `out` (or a point of a founder's hill-valley test, before
     /// it starts, or a uniform draw if every lineage retired just now).
-    pub(crate) fn ask<R: Rng + ?Sized>(
-        &mut self,
-        rng: &mut R,
-        out: &mut [Real],
-        bounds: &Bounds,
-        boundary: Boundary,
-    ) -> Drawn {
-        self.ask_of_batch(rng, out, bounds, boundary, 1)
-    }
-
-    /// As [`Lineages::ask`], for an ask with `left` asks of its batch still
-    /// to come, itself included: a batch that would carry the running
+    ///
+    /// `left` is the asks of its batch still to come, itself included (1
+    /// for a single ask): a batch that would carry the running
     /// generation further past λ than it is short of λ (and that finds at
     /// least half of λ told, none out) ends the generation first, so that
     /// generations round to whole batches (batches of 10 at λ = 12 make
     /// generations of 10, not 20).
-    pub(crate) fn ask_of_batch<R: Rng + ?Sized>(
+    pub(crate) fn ask<R: Rng + ?Sized>(
         &mut self,
         rng: &mut R,
         out: &mut [Real],
@@ -775,7 +766,7 @@ impl Lineages {
         // out, so a batch larger than λ makes one generation; an ask once λ
         // are told ends it too (see `ask`), so asks never told back, or kept
         // out by parallel workers, do not hold it up, and so does a batch
-        // that would carry it too far past λ (see `ask_of_batch`).
+        // that would carry it too far past λ (see `ask`).
         let ready = run.rs.len() as u64 >= u64::from(run.lambda) && run.open == 0;
         if !(ready && self.conclude(j, bounds)) && better {
             self.rank();
@@ -1321,7 +1312,7 @@ mod tests {
                 break;
             }
             for (i, x) in xs.chunks_exact_mut(d).enumerate() {
-                ls.ask_of_batch(rng, x, b, Boundary::Reflect, (batch - i) as u64);
+                ls.ask(rng, x, b, Boundary::Reflect, (batch - i) as u64);
             }
             for x in xs.chunks_exact(d) {
                 let r = f(x);
@@ -1436,7 +1427,7 @@ mod tests {
             let mut x = [0.0; 5];
             for _ in 0..3000 {
                 let drawn = matches!(
-                    ls.ask(&mut rng, &mut x, &b, Boundary::Reflect),
+                    ls.ask(&mut rng, &mut x, &b, Boundary::Reflect, 1),
                     Drawn::Sampled(_)
                 );
                 // The sample is kept exactly when it left the box, and it
@@ -1465,7 +1456,7 @@ mod tests {
         ls.told(&[0.99, 0.5], 1.0, &b);
         let mut x = [0.0; 2];
         while ls.pending.back().is_none_or(|o| o.sample.is_none()) {
-            ls.ask(&mut rng, &mut x, &b, Boundary::Reflect);
+            ls.ask(&mut rng, &mut x, &b, Boundary::Reflect, 1);
         }
         assert!(ls.is_consistent(&b, u64::MAX));
         for damage in [[0.5, 0.5], [1.5, Real::NAN]] {
@@ -1485,7 +1476,7 @@ mod tests {
         let mut ls = Lineages::default();
         ls.told(&[mode], 0.0, b);
         let mut x = [0.0];
-        ls.ask(&mut rng, &mut x, b, Boundary::Reflect);
+        ls.ask(&mut rng, &mut x, b, Boundary::Reflect, 1);
         ls.told(&x, -1.0, b);
         let done = ls.live.swap_remove(0);
         ls.done.push_back((done.tip, done.reward));
@@ -1542,7 +1533,7 @@ mod tests {
         assert!(!ls.probe(0, &mut x, &b));
         assert_eq!(ls.counts(), (3, 2));
         assert!(matches!(
-            ls.ask(&mut rng, &mut x, &b, Boundary::Reflect),
+            ls.ask(&mut rng, &mut x, &b, Boundary::Reflect, 1),
             Drawn::Sampled(_)
         ));
         let run = ls.live[0].run.as_ref().unwrap();
@@ -1618,7 +1609,7 @@ mod tests {
                 let (mut x, mut step, mut trials) = ([0.0], MAX_SIGMA, 0);
                 while let Some(j) = ls.index(id) {
                     step = ls.live[j].run.as_ref().map_or(step, |r| r.step());
-                    ls.ask(&mut rng, &mut x, &b, Boundary::Reflect);
+                    ls.ask(&mut rng, &mut x, &b, Boundary::Reflect, 1);
                     ls.told(&x, f(x[0]), &b);
                     trials += 1;
                     assert!(trials < 10_000 && ls.is_consistent(&b, u64::MAX));
@@ -1650,7 +1641,7 @@ mod tests {
         let mut x = [0.0; 3];
         let mut longest: Real = 0.0;
         for i in 0..400 {
-            ls.ask(&mut rng, &mut x, &b, Boundary::Reflect);
+            ls.ask(&mut rng, &mut x, &b, Boundary::Reflect, 1);
             ls.told(&x, -x.iter().map(|v| v * v).sum::<Real>(), &b);
             let mut copy = ls.clone();
             assert!(copy.rederive() && copy == ls, "trial {i}");
@@ -1763,7 +1754,7 @@ mod tests {
         ls.told(&[0.5, 0.5], -0.5, &b);
         let mut xs = [0.0; 2 * 15];
         for x in xs.chunks_exact_mut(2) {
-            ls.ask(&mut rng, x, &b, Boundary::Reflect);
+            ls.ask(&mut rng, x, &b, Boundary::Reflect, 1);
         }
         let run = ls.live[0].run.as_ref().unwrap();
         assert_eq!((run.lambda, run.open, run.generation), (6, 15, 0));
@@ -1787,14 +1778,14 @@ mod tests {
             ls.told(&[0.5, 0.5], -0.5, &b);
             let mut xs = alloc::vec![0.0; 2 * batch];
             for (i, x) in xs.chunks_exact_mut(2).enumerate() {
-                ls.ask_of_batch(&mut rng, x, &b, Boundary::Reflect, (batch - i) as u64);
+                ls.ask(&mut rng, x, &b, Boundary::Reflect, (batch - i) as u64);
             }
             for x in xs.chunks_exact(2) {
                 ls.told(x, f(x), &b);
             }
             let run = ls.live[0].run.as_ref().unwrap();
             assert_eq!((run.lambda, run.generation, run.rs.len()), (6, 0, batch));
-            ls.ask_of_batch(&mut rng, &mut [0.0; 2], &b, Boundary::Reflect, next);
+            ls.ask(&mut rng, &mut [0.0; 2], &b, Boundary::Reflect, next);
             let run = ls.live[0].run.as_ref().unwrap();
             assert_eq!(
                 (run.generation, run.rs.len(), run.open),
@@ -1818,7 +1809,7 @@ mod tests {
         for i in 0..8 {
             ls.told(&[0.1 * i as Real, 0.5, 0.5], 1.0, &b);
             while ls.can_exploit() {
-                ls.ask(&mut rng, &mut x, &b, Boundary::Reflect);
+                ls.ask(&mut rng, &mut x, &b, Boundary::Reflect, 1);
                 let fresh = |r: &Run| r.generation == 0 && r.open == 1 && r.rs.is_empty();
                 if ls.live.len() == 1 && ls.live[0].run.as_deref().is_some_and(fresh) {
                     let r = ls.live[0].run.as_ref().unwrap();
@@ -1857,7 +1848,7 @@ mod tests {
             ls.told(&[t], r, &b);
         }
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
-        ls.ask(&mut rng, &mut [0.0], &b, Boundary::Reflect);
+        ls.ask(&mut rng, &mut [0.0], &b, Boundary::Reflect, 1);
         assert!(ls.is_consistent(&b, u64::MAX) && (ls.founded, ls.started) == (3, 1));
         // A state that could start more runs than founders (found by fuzzing:
         // its later checkpoints were refused) or count a run it has not started.
@@ -1919,7 +1910,7 @@ mod tests {
             let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
             let mut copy = ls.clone();
             let mut x = [0.0];
-            copy.ask(&mut rng, &mut x, &b, Boundary::Reflect);
+            copy.ask(&mut rng, &mut x, &b, Boundary::Reflect, 1);
             let started: Vec<usize> = (0..3).filter(|&i| copy.live[i].run.is_some()).collect();
             assert_eq!(started.len(), 1);
             assert_eq!(copy.best, Some(started[0]));

@@ -74,7 +74,7 @@ impl Rlpf {
             self.explore(theta);
             (true, None)
         } else if let Some(lineages) = &mut self.lineages {
-            match lineages.ask_of_batch(
+            match lineages.ask(
                 &mut self.rng,
                 theta,
                 &self.config.bounds,
