@@ -33,13 +33,25 @@
 //!   mean *now*, its Mahalanobis length clipped to √d + 2d/(d + 2) as for an
 //!   injected solution (Hansen 2011, "Injecting external solutions into
 //!   CMA-ES"), so a child asked before the last update moves the mean no
-//!   more than a sample would. x is the child's θ, or, for a sample that
-//!   left the box and was reflected into it, the sample itself (the ask
-//!   keeps it): the distribution learns from the points it drew, as a
-//!   CMA-ES that handles bounds by a transformation does (pycma's
-//!   `BoundTransform`), so a mean against a bound is not pushed off it by
-//!   children folded inwards. (Measured from the reflected θ, the linear
-//!   slope f5 of bbob, optimal in a corner, reached 0.07–0.34 of its
+//!   more than a sample would. A sample that leaves the box is drawn
+//!   again, up to [`RESAMPLES`] draws in all, as `cmaes` does (it redraws
+//!   up to 100 times, then clips): the distribution then learns from points
+//!   it evaluated, not from reflections of points far outside, whose
+//!   rewards say little about them. (Reflected at once, the Weierstrass
+//!   function f16 of bbob at 1000·d, three seeds × 15 instances, reached
+//!   0.82 / 0.52 / 0.35 of its targets at d = 3 / 5 / 10; redrawn, 0.96 /
+//!   0.85 / 0.50, and the whole suite 0.739 / 0.654 / 0.593 → 0.748 /
+//!   0.684 / 0.617. With a hundred draws the linear slope f5 at d = 20,
+//!   instances 1–3, reached 0.82 of its targets instead of all. Optima on
+//!   the bounds pay for redrawing: the CEC 2013 five-uneven-peak trap,
+//!   whose two optima are its bounds, has 0.96 of them found over 40 seeds
+//!   instead of all.) When every draw leaves the box, as for a mean
+//!   against a bound in several coordinates, the last is reflected, and x
+//!   is the sample itself (the ask keeps it), so a mean against a bound is
+//!   not pushed off it by children folded inwards, as in a CMA-ES that
+//!   handles bounds by a transformation (pycma's `BoundTransform`).
+//!   Otherwise x is the child's θ. (Measured from the reflected θ, the
+//!   linear slope f5, optimal in a corner, reached 0.07–0.34 of its
 //!   targets; from the sample, all of them.) Once λ children
 //!   are told, the mean, the paths, C (rank-one and rank-μ) and σ
 //!   (cumulative step-size adaptation) are updated and C is refactored
@@ -108,7 +120,8 @@
 //! A child is matched to its lineage through the θ it was asked with, as in
 //! [`crate::local_scale`].
 //!
-//! Cost: O(d²) per ask and tell (A·z, A⁻¹·y) and O(μd² + d³) per generation
+//! Cost: O(d²) per ask and tell (A·z, A⁻¹·y; up to [`RESAMPLES`] A·z for a
+//! child drawn outside the box) and O(μd² + d³) per generation
 //! of λ ≥ 4 + ⌊3 ln d⌋ tells (the covariance update and its Cholesky factor;
 //! O(MAX_LIVE + d/λ) for the ceiling's test against the other tips);
 //! O(MAX_LIVE) when a tip changes (the ranking). Memory: O(d) per lineage
@@ -175,6 +188,9 @@ pub const DUPLICATE_SIGMA: Real = 0.01;
 /// ratios within 0.003 of these on the CEC 2013 niching functions, 40
 /// seeds; the larger margin is the safer.)
 pub const DOMINATED_MARGIN: Real = 2.0;
+/// A child drawn outside the box is drawn again, up to this many draws in
+/// all, before the last is reflected (see the module).
+pub const RESAMPLES: usize = 10;
 /// The most open asks remembered, as in [`crate::local_scale::MAX_PENDING`].
 pub const MAX_PENDING: usize = 1 << 12;
 
@@ -469,21 +485,33 @@ impl Lineages {
             }
         };
         let d = out.len();
-        self.work.clear();
-        for _ in 0..d {
-            let v: Real = rng.sample(StandardNormal);
-            self.work.push(v);
-        }
         let lin = &self.live[pick];
         let Some(run) = &lin.run else {
             return Drawn::Explored;
         };
+        // x = m + σ·A·z (in work[d..], z in work[..d]), drawn again while it
+        // leaves the box, at most RESAMPLES times in all (see the module).
+        for _ in 0..RESAMPLES {
+            self.work.clear();
+            for _ in 0..d {
+                let v: Real = rng.sample(StandardNormal);
+                self.work.push(v);
+            }
+            let mut inside = true;
+            for j in 0..d {
+                // A is lower triangular: row j needs z_0 … z_j.
+                let y = lower_row(&run.a, j, &self.work[..d]);
+                let x = run.mean[j] + run.sigma * bounds.width(j) * y;
+                inside &= x >= bounds.low()[j] && x <= bounds.high()[j];
+                self.work.push(x);
+            }
+            if inside {
+                break;
+            }
+        }
         for j in 0..d {
-            // A is lower triangular: row j needs z_0 … z_j.
-            let y = lower_row(&run.a, j, &self.work[..d]);
             let (lo, hi) = (bounds.low()[j], bounds.high()[j]);
-            let mut x = run.mean[j] + run.sigma * bounds.width(j) * y;
-            self.work.push(x);
+            let mut x = self.work[d + j];
             if !(x >= lo && x <= hi) {
                 x = match boundary {
                     Boundary::Clip => x.clamp(lo, hi),
@@ -1405,12 +1433,13 @@ mod tests {
 
     #[test]
     fn an_optimum_in_a_corner_is_reached_through_the_samples_reflected() {
-        // Maximise a linear function of [-5, 5]⁵, optimal at a corner. Half
-        // the children of a mean at a bound are reflected; measured from the
+        // Maximise a linear function of [-5, 5]⁵, optimal at a corner. Of
+        // the draws of a mean at the corner one in 32 is in the box, so most
+        // children are reflected after all ten draws; measured from the
         // θ folded inwards, their steps pushed the mean off the bound and
         // the tip stayed about 2–5 short of the corner after 5000 trials.
         // Measured from the samples, the corner to 1e-8 (1e-4 in f32)
-        // within 2300 of them, for every seed tried (0–9).
+        // within 3100 of them, for every seed tried (0–9).
         let b = Bounds::new(&[(-5.0, 5.0); 5]).unwrap();
         let slope: [Real; 5] = [1.0, -2.0, 3.0, -1.5, 0.5];
         let f = |t: &[Real]| {
@@ -1425,7 +1454,7 @@ mod tests {
             let mut reflected = 0;
             let mut best = Real::NEG_INFINITY;
             let mut x = [0.0; 5];
-            for _ in 0..3000 {
+            for _ in 0..4000 {
                 let drawn = matches!(
                     ls.ask(&mut rng, &mut x, &b, Boundary::Reflect, 1),
                     Drawn::Sampled(_)
@@ -1445,6 +1474,29 @@ mod tests {
             assert!(reflected > 100, "seed {seed}: {reflected} reflected");
             let goal = if cfg!(feature = "f32") { -1e-4 } else { -1e-8 };
             assert!(best > goal, "seed {seed}: best {best}");
+        }
+    }
+
+    #[test]
+    fn a_child_drawn_outside_the_box_is_drawn_again() {
+        // The first run's step is a fifth of the width: from a mean a tenth
+        // of the width from a bound, a third of the draws leave the box.
+        // Drawn again, the children asked are in the box as drawn (all ten
+        // draws out: one ask in 10⁵); reflected at once, about 65 of 200
+        // would be.
+        let b = Bounds::new(&[(0.0, 1.0); 2]).unwrap();
+        for seed in 0..10 {
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+            let mut ls = Lineages::default();
+            ls.told(&[0.1, 0.5], 0.0, &b);
+            let mut x = [0.0; 2];
+            let mut reflected = 0;
+            for _ in 0..200 {
+                let drawn = ls.ask(&mut rng, &mut x, &b, Boundary::Reflect, 1);
+                assert!(matches!(drawn, Drawn::Sampled(s) if s == SIGMA0));
+                reflected += usize::from(ls.pending.back().unwrap().sample.is_some());
+            }
+            assert!(reflected <= 1, "seed {seed}: {reflected} reflected");
         }
     }
 
