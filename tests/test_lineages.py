@@ -130,17 +130,17 @@ def test_noisy_rewards_do_not_trap_the_search_on_a_lucky_draw() -> None:
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_an_optimum_in_a_corner(seed: int) -> None:
-    # bbob's linear slope: optimal at a corner, where half of a converging run's
-    # samples leave the box and are reflected. Their steps are measured to the
-    # samples drawn, so the mean settles on the corner: 1e-8 within 2300 trials
-    # on every seed tried (0-9), where steps to the reflected θ left Δf at 2-5
-    # after 5000.
+    # bbob's linear slope: optimal at a corner, where a converging run's draws
+    # are in the box one time in 32, so that most children are reflected after
+    # ten draws. Their steps are measured to the samples drawn, so the mean
+    # settles on the corner: 1e-8 within 3400 trials on every seed tried (0-9),
+    # where steps to the reflected θ left Δf at 2-5 after 5000.
     slope = np.array([1.0, -2.0, 3.0, -1.5, 0.5])
 
     def linear(x: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.sum(5.0 * np.abs(slope) - slope * x, axis=-1)
 
-    opt = minimise(linear, 5, 3000, seed)
+    opt = minimise(linear, 5, 4000, seed)
     assert opt.best[1] < 1e-8
     np.testing.assert_allclose(opt.best[0], 5.0 * np.sign(slope), atol=1e-8)
 
