@@ -1,10 +1,11 @@
 """Optima near the bounds: trials to 10^-8 for the lineages, where the box's bounds matter.
 
-A lineage's sample outside the box is reflected into it, and the child's step is measured
-from the sample drawn (``rust/src/lineage.rs``). That makes the landscape the search adapts
-to the mirror image of f beyond each bound: an optimum *on* a bound (or a corner) is a
-plain minimum of the mirrored landscape, which a CMA-ES converges to, and an optimum just
-*inside* a bound gains a mirror twin outside it, which slows the early generations. This
+A lineage's sample outside the box is drawn again, up to ten draws; only when all of them
+leave the box is the last reflected into it, and the child's step is then measured from the
+sample drawn (``rust/src/lineage.rs``). Redrawn, an optimum just *inside* a bound is
+approached through points in the box (reflected, it gained a mirror twin outside the bound,
+which slowed the early generations); reflected, an optimum *on* a bound (or a corner) is a
+plain minimum of the mirror image of f beyond it, which a CMA-ES converges to. This
 measures both, in [-5, 5]^10, one trial per ask, the library's defaults, 20 seeds: the
 median [interquartile range] of the trials until the best f is within 10^-8 of f's
 minimum (budget 20000):
