@@ -35,7 +35,10 @@ pub enum NoiseKind {
     Uniform,
 }
 
-/// What to do with a perturbed component that falls outside Θ.
+/// What to do with a perturbed component that falls outside Θ. (The
+/// lineage search first draws such a child again whole, up to
+/// [`crate::lineage::RESAMPLES`] draws; the rule applies to the last, and
+/// `Resample` reflects it there.)
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Boundary {
