@@ -336,6 +336,8 @@ pub(crate) struct Lineages {
     done: VecDeque<(Vec<Real>, Real)>,
     #[cfg_attr(feature = "serde", serde(skip))]
     work: Vec<Real>,
+    #[cfg_attr(feature = "serde", serde(skip))]
+    scratch: Scratch,
 }
 
 use crate::hash::theta_key as key;
@@ -797,7 +799,12 @@ impl Lineages {
         // that would carry it too far past λ (see `ask`).
         let ready = run.rs.len() as u64 >= u64::from(run.lambda) && run.open == 0;
         if !(ready && self.conclude(j, bounds)) && better {
-            self.rank();
+            // Only j's tip rose, so the best running tip is j's or the old best.
+            match self.best {
+                Some(b) if b != j && self.by_tip(j, b).is_lt() => self.best = Some(j),
+                Some(_) => {}
+                None => self.rank(),
+            }
         }
     }
 
@@ -809,7 +816,7 @@ impl Lineages {
             return false;
         };
         let d = run.mean.len();
-        run.generation(&mut self.work, lin.reward, bounds);
+        run.generation(&mut self.work, &mut self.scratch, lin.reward, bounds);
         let converged = run.finished(d, lin.reward);
         let step = run.step();
         let retire = converged
@@ -1082,27 +1089,30 @@ fn flat_generations(d: usize, lambda: u32) -> u64 {
     10 + (30 * d as u64).div_ceil(u64::from(lambda))
 }
 
-impl Run {
-    /// The largest standard deviation along an axis, σ·max √C_ii (a
-    /// fraction of the width).
-    fn step(&self) -> Real {
-        let d = self.mean.len();
-        self.sigma * real::sqrt((0..d).map(|i| self.c[i * d + i]).fold(0.0, Real::max))
-    }
+/// The recombination weights of a generation of λ children and the CMA-ES
+/// constants they give at d (Hansen 2016, eq. 49–53, 55–58): positive for
+/// the better half, summing to 1; negative for the rest (active CMA),
+/// scaled so that C stays positive definite. Scratch, not state: a run
+/// keeps its λ, so nearly every generation reuses them.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Weights {
+    lambda: usize,
+    d: usize,
+    w: Vec<Real>,
+    mu: usize,
+    mueff: Real,
+    cs: Real,
+    ds: Real,
+    cc: Real,
+    c1: Real,
+    cmu: Real,
+    sum_w: Real,
+    chi: Real,
+}
 
-    /// The update after a generation of λ told children (Hansen 2016, with
-    /// its default constants; positive recombination weights). `tip` is the
-    /// lineage's reward now.
-    fn generation(&mut self, work: &mut Vec<Real>, tip: Real, bounds: &Bounds) {
-        let d = self.mean.len();
-        let lambda = self.rs.len();
+impl Weights {
+    fn new(lambda: usize, d: usize) -> Self {
         let df = d as Real;
-        // Ranks, best first; ties by order of telling.
-        let mut order: Vec<usize> = (0..lambda).collect();
-        order.sort_by(|&a, &b| self.rs[b].total_cmp(&self.rs[a]).then(a.cmp(&b)));
-        // Recombination weights (Hansen 2016, eq. 49–53): positive for the
-        // better half, summing to 1; negative for the rest (active CMA),
-        // scaled so that C stays positive definite.
         let half = real::log((lambda as Real + 1.0) / 2.0);
         let mut w: Vec<Real> = (0..lambda)
             .map(|i| half - real::log(i as Real + 1.0))
@@ -1133,6 +1143,75 @@ impl Run {
         }
         let sum_w = sum(&w);
         let chi = real::sqrt(df) * (1.0 - 1.0 / (4.0 * df) + 1.0 / (21.0 * df * df));
+        Weights {
+            lambda,
+            d,
+            w,
+            mu,
+            mueff,
+            cs,
+            ds,
+            cc,
+            c1,
+            cmu,
+            sum_w,
+            chi,
+        }
+    }
+}
+
+/// The buffers of a generation's update, reused so that it allocates nothing.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Scratch {
+    order: Vec<usize>,
+    weights: Weights,
+    // The weights of this generation (the negative ones rescaled per child).
+    w: Vec<Real>,
+}
+
+impl Run {
+    /// The largest standard deviation along an axis, σ·max √C_ii (a
+    /// fraction of the width).
+    fn step(&self) -> Real {
+        let d = self.mean.len();
+        self.sigma * real::sqrt((0..d).map(|i| self.c[i * d + i]).fold(0.0, Real::max))
+    }
+
+    /// The update after a generation of λ told children (Hansen 2016, with
+    /// its default constants and [`Weights`]). `tip` is the lineage's reward
+    /// now.
+    fn generation(
+        &mut self,
+        work: &mut Vec<Real>,
+        scratch: &mut Scratch,
+        tip: Real,
+        bounds: &Bounds,
+    ) {
+        let d = self.mean.len();
+        let lambda = self.rs.len();
+        let df = d as Real;
+        // Ranks, best first; ties by order of telling.
+        let Scratch { order, weights, w } = scratch;
+        order.clear();
+        order.extend(0..lambda);
+        order.sort_by(|&a, &b| self.rs[b].total_cmp(&self.rs[a]).then(a.cmp(&b)));
+        if (weights.lambda, weights.d) != (lambda, d) {
+            *weights = Weights::new(lambda, d);
+        }
+        let Weights {
+            mu,
+            mueff,
+            cs,
+            ds,
+            cc,
+            c1,
+            cmu,
+            sum_w,
+            chi,
+            ..
+        } = *weights;
+        w.clear();
+        w.extend_from_slice(&weights.w);
         // y_w, the weighted mean step; the mean moves by σ·y_w.
         work.clear();
         work.resize(2 * d, 0.0);
@@ -1168,18 +1247,36 @@ impl Run {
             let n2 = lower_norm2(&self.a_inv, y);
             w[i] = if n2 > 0.0 { w[i] * df / n2 } else { 0.0 };
         }
-        // Rank-one and rank-λ; the lower triangle, mirrored.
+        // Rank-one and rank-λ; the lower triangle, mirrored. The rank-λ sums
+        // (packed, after y_w) add child by child in rank order, so the inner
+        // loop runs over independent entries; each entry's sum is the same.
+        let packed = d * (d + 1) / 2;
+        work.resize(2 * d + packed, 0.0);
+        let (yw, rank_mu) = work.split_at_mut(2 * d);
+        let yw = &yw[..d];
+        rank_mu.fill(-0.0);
+        for (m, &s) in order.iter().enumerate() {
+            let y = &self.ys[s * d..(s + 1) * d];
+            let mut row = 0;
+            for i in 0..d {
+                let wy = w[m] * y[i];
+                let acc = &mut rank_mu[row..row + i + 1];
+                for (a, &yk) in acc.iter_mut().zip(&y[..=i]) {
+                    *a += wy * yk;
+                }
+                row += i + 1;
+            }
+        }
+        let mut row = 0;
         for i in 0..d {
             for k in 0..=i {
-                let rank_mu: Real = order
-                    .iter()
-                    .enumerate()
-                    .map(|(m, &s)| w[m] * self.ys[s * d + i] * self.ys[s * d + k])
-                    .sum();
-                let v = keep * self.c[i * d + k] + c1 * self.p_c[i] * self.p_c[k] + cmu * rank_mu;
+                let v = keep * self.c[i * d + k]
+                    + c1 * self.p_c[i] * self.p_c[k]
+                    + cmu * rank_mu[row + k];
                 self.c[i * d + k] = v;
                 self.c[k * d + i] = v;
             }
+            row += i + 1;
         }
         // m ← m + σ·y_w: a convex combination of children in the box, up to
         // rounding (and the clip, which only shortens steps).
@@ -1292,23 +1389,25 @@ fn lower_norm2(m: &[Real], v: &[Real]) -> Real {
 fn cholesky(c: &[Real], a: &mut [Real], a_inv: &mut [Real]) -> bool {
     let d = real::sqrt(c.len() as Real) as usize;
     a.iter_mut().for_each(|v| *v = 0.0);
-    for i in 0..d {
-        for k in 0..=i {
+    // Column by column: the entries below a pivot depend only on earlier
+    // columns, so their divisions overlap (a row at a time, each waits on the
+    // one before). Every entry is the same sum in the same order either way.
+    for k in 0..d {
+        let s: Real = c[k * d + k] - (0..k).map(|m| a[k * d + m] * a[k * d + m]).sum::<Real>();
+        if !(s > 0.0 && s.is_finite()) {
+            return false;
+        }
+        a[k * d + k] = real::sqrt(s);
+        for i in k + 1..d {
             let s: Real = c[i * d + k] - (0..k).map(|m| a[i * d + m] * a[k * d + m]).sum::<Real>();
-            if i == k {
-                if !(s > 0.0 && s.is_finite()) {
-                    return false;
-                }
-                a[i * d + i] = real::sqrt(s);
-            } else {
-                a[i * d + k] = s / a[k * d + k];
-            }
+            a[i * d + k] = s / a[k * d + k];
         }
     }
-    // A⁻¹, lower triangular, column by column of the identity.
+    // A⁻¹, lower triangular, a row at a time (a row needs only the rows above
+    // it, so its divisions overlap too).
     a_inv.iter_mut().for_each(|v| *v = 0.0);
-    for col in 0..d {
-        for i in col..d {
+    for i in 0..d {
+        for col in 0..=i {
             let s: Real = (col..i).map(|m| a[i * d + m] * a_inv[m * d + col]).sum();
             let e = if i == col { 1.0 } else { 0.0 };
             a_inv[i * d + col] = (e - s) / a[i * d + i];
@@ -1368,6 +1467,28 @@ mod tests {
         ];
         for (d, l) in want {
             assert_eq!(default_population(d), l, "d = {d}");
+        }
+    }
+
+    #[test]
+    fn a_generation_is_the_same_with_its_buffers_reused() {
+        // One scratch carried across runs of other λ and d (the cached
+        // weights must follow them) updates each run exactly as a fresh one.
+        let b = |d: usize| Bounds::new(&alloc::vec![(-1.0, 1.0); d]).unwrap();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+        let mut shared = (Vec::new(), Scratch::default());
+        for (d, lambda) in [(3, 7), (3, 7), (5, 7), (5, 12), (3, 12), (2, 2), (5, 12)] {
+            let mut run = Lineages::default().start(&mut rng, &alloc::vec![0.1; d]);
+            for _ in 0..4 {
+                for _ in 0..lambda {
+                    run.ys.extend((0..d).map(|_| rng.random::<Real>() - 0.5));
+                    run.rs.push(rng.random());
+                }
+                let mut fresh = run.clone();
+                fresh.generation(&mut Vec::new(), &mut Scratch::default(), 0.5, &b(d));
+                run.generation(&mut shared.0, &mut shared.1, 0.5, &b(d));
+                assert_eq!(run, fresh, "d = {d}, λ = {lambda}");
+            }
         }
     }
 

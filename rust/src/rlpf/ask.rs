@@ -19,10 +19,8 @@ impl Rlpf {
         self.builtin_schedule("ask_into_with")?;
         check_len("theta", theta.len(), self.dim())?;
         check_count("more asks", self.trials, 1)?;
-        let p = self
-            .config
-            .schedule
-            .p_explore(self.trials + 1, self.config.initial_length());
+        let l = self.initial_length();
+        let p = self.config.schedule.p_explore(self.trials + 1, l);
         self.step(theta, p, 1);
         Ok(())
     }
@@ -42,7 +40,7 @@ impl Rlpf {
     /// is an independent inversion, exactly as `m` single asks.
     pub fn ask_batch_into(&mut self, thetas: &mut [Real], m: usize) -> Result<()> {
         self.builtin_schedule("ask_batch_into_with")?;
-        let (l, schedule) = (self.config.initial_length(), self.config.schedule);
+        let (l, schedule) = (self.initial_length(), self.config.schedule);
         let first = self.trials + 1;
         self.batch(thetas, m, |j| schedule.p_explore(first + j as u64, l))
     }
@@ -53,6 +51,15 @@ impl Rlpf {
             .iter()
             .try_for_each(|&p| check_probability("p_explore", p))?;
         self.batch(thetas, p_explore.len(), |j| p_explore[j])
+    }
+
+    /// [`crate::Config::initial_length`], computed once.
+    fn initial_length(&mut self) -> u64 {
+        let config = &self.config;
+        *self
+            .scratch
+            .initial_length
+            .get_or_insert_with(|| config.initial_length())
     }
 
     fn builtin_schedule(&self, needs: &'static str) -> Result<()> {
@@ -117,12 +124,13 @@ impl Rlpf {
             }
             None => (k, 1.0),
         };
+        let l = self.initial_length();
         self.noise.perturb(
             &mut self.rng,
             self.particles.theta(k),
             theta,
             self.trials,
-            self.config.initial_length(),
+            l,
             scale,
             &self.config.bounds,
             self.config.boundary,

@@ -109,6 +109,8 @@ struct Scratch {
     // Sharing: (cell key, m) of each particle of the tell in progress.
     cells: Vec<(u64, u32)>,
     particles: Option<ParticleSet>,
+    // L, once asked for: λ0 takes a logarithm, and every ask needs L.
+    initial_length: Option<u64>,
 }
 
 impl PartialEq for Scratch {
