@@ -336,8 +336,11 @@ pub(crate) struct Lineages {
     done: VecDeque<(Vec<Real>, Real)>,
     #[cfg_attr(feature = "serde", serde(skip))]
     work: Vec<Real>,
+    // Boxed: inline it would grow every optimiser, the particle search's
+    // too, by its size, and the firmware's stack by a copy of it per frame
+    // an optimiser moves through.
     #[cfg_attr(feature = "serde", serde(skip))]
-    scratch: Scratch,
+    scratch: Box<Scratch>,
 }
 
 use crate::hash::theta_key as key;
