@@ -334,8 +334,6 @@ pub(crate) struct Lineages {
     // The tips of the last lineages retired as converged (at most MAX_LIVE),
     // for the duplicate test.
     done: VecDeque<(Vec<Real>, Real)>,
-    #[cfg_attr(feature = "serde", serde(skip))]
-    work: Vec<Real>,
     // Boxed: inline it would grow every optimiser, the particle search's
     // too, by its size, and the firmware's stack by a copy of it per frame
     // an optimiser moves through.
@@ -358,7 +356,7 @@ pub(crate) struct Open {
     sample: Option<Box<[Real]>>,
 }
 
-// The work buffer is scratch space, not state.
+// The scratch buffers are not state.
 impl PartialEq for Lineages {
     fn eq(&self, o: &Self) -> bool {
         self.live == o.live
@@ -494,21 +492,22 @@ impl Lineages {
         let Some(run) = &lin.run else {
             return Drawn::Explored;
         };
+        let work = &mut self.scratch.work;
         // x = m + σ·A·z (in work[d..], z in work[..d]), drawn again while it
         // leaves the box, at most RESAMPLES times in all (see the module).
         for _ in 0..RESAMPLES {
-            self.work.clear();
+            work.clear();
             for _ in 0..d {
                 let v: Real = rng.sample(StandardNormal);
-                self.work.push(v);
+                work.push(v);
             }
             let mut inside = true;
             for j in 0..d {
                 // A is lower triangular: row j needs z_0 … z_j.
-                let y = lower_row(&run.a, j, &self.work[..d]);
+                let y = lower_row(&run.a, j, &work[..d]);
                 let x = run.mean[j] + run.sigma * bounds.width(j) * y;
                 inside &= x >= bounds.low()[j] && x <= bounds.high()[j];
-                self.work.push(x);
+                work.push(x);
             }
             if inside {
                 break;
@@ -516,7 +515,7 @@ impl Lineages {
         }
         for j in 0..d {
             let (lo, hi) = (bounds.low()[j], bounds.high()[j]);
-            let mut x = self.work[d + j];
+            let mut x = work[d + j];
             if !(x >= lo && x <= hi) {
                 x = match boundary {
                     Boundary::Clip => x.clamp(lo, hi),
@@ -525,10 +524,10 @@ impl Lineages {
                 };
             }
             out[j] = if x.is_nan() { run.mean[j] } else { x }.clamp(lo, hi);
-            if fold(self.work[d + j], lo, hi).to_bits() != out[j].to_bits() {
+            if fold(work[d + j], lo, hi).to_bits() != out[j].to_bits() {
                 // Not a point that folds to θ (not finite, or a box too narrow
                 // or too wide to reflect in): the θ asked stands for it.
-                self.work[d + j] = out[j];
+                work[d + j] = out[j];
             }
         }
         let entry = Open {
@@ -537,8 +536,7 @@ impl Lineages {
             generation: run.generation,
             // Kept where some coordinate was reflected (a clipped one is
             // measured from the θ asked, as it stands for its sample above).
-            sample: (boundary != Boundary::Clip && self.work[d..] != out[..])
-                .then(|| self.work[d..].into()),
+            sample: (boundary != Boundary::Clip && work[d..] != out[..]).then(|| work[d..].into()),
         };
         self.open(entry);
         match self.live[pick].run.as_mut() {
@@ -819,7 +817,7 @@ impl Lineages {
             return false;
         };
         let d = run.mean.len();
-        run.generation(&mut self.work, &mut self.scratch, lin.reward, bounds);
+        run.generation(&mut self.scratch, lin.reward, bounds);
         let converged = run.finished(d, lin.reward);
         let step = run.step();
         let retire = converged
@@ -1163,9 +1161,13 @@ impl Weights {
     }
 }
 
-/// The buffers of a generation's update, reused so that it allocates nothing.
+/// The buffers of an ask and of a generation's update, reused so that
+/// neither allocates.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Scratch {
+    // An ask's z and x; the update's y_w, A⁻¹·y_w and rank-λ sums, then the
+    // new factors.
+    work: Vec<Real>,
     order: Vec<usize>,
     weights: Weights,
     // The weights of this generation (the negative ones rescaled per child).
@@ -1183,18 +1185,17 @@ impl Run {
     /// The update after a generation of λ told children (Hansen 2016, with
     /// its default constants and [`Weights`]). `tip` is the lineage's reward
     /// now.
-    fn generation(
-        &mut self,
-        work: &mut Vec<Real>,
-        scratch: &mut Scratch,
-        tip: Real,
-        bounds: &Bounds,
-    ) {
+    fn generation(&mut self, scratch: &mut Scratch, tip: Real, bounds: &Bounds) {
         let d = self.mean.len();
         let lambda = self.rs.len();
         let df = d as Real;
         // Ranks, best first; ties by order of telling.
-        let Scratch { order, weights, w } = scratch;
+        let Scratch {
+            work,
+            order,
+            weights,
+            w,
+        } = scratch;
         order.clear();
         order.extend(0..lambda);
         order.sort_by(|&a, &b| self.rs[b].total_cmp(&self.rs[a]).then(a.cmp(&b)));
@@ -1479,7 +1480,7 @@ mod tests {
         // weights must follow them) updates each run exactly as a fresh one.
         let b = |d: usize| Bounds::new(&alloc::vec![(-1.0, 1.0); d]).unwrap();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
-        let mut shared = (Vec::new(), Scratch::default());
+        let mut shared = Scratch::default();
         for (d, lambda) in [(3, 7), (3, 7), (5, 7), (5, 12), (3, 12), (2, 2), (5, 12)] {
             let mut run = Lineages::default().start(&mut rng, &alloc::vec![0.1; d]);
             for _ in 0..4 {
@@ -1488,8 +1489,8 @@ mod tests {
                     run.rs.push(rng.random());
                 }
                 let mut fresh = run.clone();
-                fresh.generation(&mut Vec::new(), &mut Scratch::default(), 0.5, &b(d));
-                run.generation(&mut shared.0, &mut shared.1, 0.5, &b(d));
+                fresh.generation(&mut Scratch::default(), 0.5, &b(d));
+                run.generation(&mut shared, 0.5, &b(d));
                 assert_eq!(run, fresh, "d = {d}, λ = {lambda}");
             }
         }
