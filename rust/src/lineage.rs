@@ -44,9 +44,10 @@
 //!   0.684 / 0.617. With a hundred draws the linear slope f5 at d = 20,
 //!   instances 1–3, reached 0.82 of its targets instead of all. Optima on
 //!   the bounds pay for redrawing: the CEC 2013 five-uneven-peak trap,
-//!   whose two optima are its bounds, has 0.96 of them found over 40 seeds
-//!   instead of all.) When every draw leaves the box, as for a mean
-//!   against a bound in several coordinates, the last is reflected, and x
+//!   whose two optima are its bounds, had 0.96 of them found over 40 seeds
+//!   instead of all; 0.975 since the shift of the restarts below.) When
+//!   every draw leaves the box, as for a mean against a bound in several
+//!   coordinates, the last is reflected, and x
 //!   is the sample itself (the ask keeps it), so a mean against a bound is
 //!   not pushed off it by children folded inwards, as in a CMA-ES that
 //!   handles bounds by a transformation (pycma's `BoundTransform`).
@@ -67,17 +68,37 @@
 //!   the effort passes to the next best lineage and to exploration, which
 //!   keeps founding new ones. The first run has λ0 = 4 + ⌊3 ln d⌋ and
 //!   σ0 = [`SIGMA0`], and its trials count as the small regime's, as pycma's
-//!   BIPOP counts them; then each start takes the regime that has spent
-//!   fewer trials so far: the large one doubles λ from λ0 at each of its
-//!   starts (IPOP: Auger & Hansen 2005, the population that smooths
-//!   Rastrigin-like landscapes) with σ0 = [`SIGMA0`]; the small one draws
-//!   λ = ⌊λ0·(λ_L/(2λ0))^(U²)⌋ and σ0 = [`SIGMA0`]·10^(−2U), U ~ U(0,1)
-//!   (many short local searches, the ones that find separate modes). So the
-//!   first doubled population follows the first run at once. (Counted as
+//!   BIPOP counts them; then each start takes the regime that has spent fewer
+//!   trials so far (but see the duplicates below): the large one doubles λ
+//!   from λ0 at each of its starts (IPOP: Auger & Hansen 2005, the population
+//!   that smooths Rastrigin-like landscapes) with σ0 = [`SIGMA0`]; the small
+//!   one draws λ = ⌊λ0·(λ_L/(2λ0))^(U²)⌋ and σ0 = [`SIGMA0`]·10^(−2U), U ~
+//!   U(0,1) (many short local searches, the ones that find separate modes). So
+//!   the first doubled population follows the first run at once. (Counted as
 //!   large, the first run's trials bought the small regime as many again
-//!   before any doubled population: bbob's ECDF at 1000·d, three seeds,
-//!   was 0.004–0.018 lower at d = 2, 3, 5, 10, and the step ellipsoid f7
-//!   at d = 10 reached 0.37 of its targets instead of 0.70.)
+//!   before any doubled population: bbob's ECDF at 1000·d, three seeds, was
+//!   0.004–0.018 lower at d = 2, 3, 5, 10, and the step ellipsoid f7 at d = 10
+//!   reached 0.37 of its targets instead of 0.70.) A large run that retires as
+//!   a duplicate (below) found nothing the search did not have: each one
+//!   raises the small regime's share by one part, up to [`DUPLICATE_SHIFT`],
+//!   so the large regime starts only once the small one has spent k times its
+//!   trials, k = 1 + those runs. A landscape of many good optima, where large
+//!   runs keep converging to found ones, then spends its restarts on the local
+//!   searches that find the others, while one where large runs keep finding
+//!   better optima (Rastrigin-like) keeps the even split. (The adaptive split
+//!   of NBIPOP-aCMA-ES, Loshchilov 2013, gives twice the trials to the regime
+//!   whose run last raised the best reward instead; on the CEC niching
+//!   functions, whose optima are equal, the large regime that reaches one
+//!   first then keeps the budget: Shubert 0.89 and Vincent 0.84 of their
+//!   optima over 20 seeds, against 0.92 and 0.96 then.) (At the CEC 2013
+//!   budgets the large runs took three fifths of Shubert's and Vincent's
+//!   trials, half of them in duplicates: with the shift, 40 seeds, 0.975 of
+//!   Shubert's optima found instead of 0.931 and 0.996 of Vincent's instead of
+//!   0.947. bbob at 1000·d, three seeds, 0.825 / 0.748 / 0.684 / 0.617 → 0.826
+//!   / 0.749 / 0.685 / 0.618 at d = 2, 3, 5, 10; at 10⁴·d 0.840 → 0.842 at d =
+//!   5. A fixed 2:1 split gave Shubert and Vincent 0.968 and 0.985 but cost
+//!   bbob's Rastrigin-like f15–f19 at d = 5, 10⁴·d, instances 1–3, 0.773 →
+//!   0.627 of their targets.)
 //! - **Runs that cannot catch up.** Once a run has a full window of
 //!   generations (as for the flat test), it retires when the most its
 //!   rewards can still reach is below another lineage's tip: the window's
@@ -181,6 +202,12 @@ pub const MAX_DOUBLINGS: u32 = 8;
 pub const DUPLICATE_STEPS: Real = 3.0;
 /// …once its step is below this fraction of the width.
 pub const DUPLICATE_SIGMA: Real = 0.01;
+/// Each large run retired as a duplicate raises the small regime's share of
+/// the restarts' trials by one part, up to this many: from 1:1 to at most
+/// 4:1 (see the module). (Shubert and Vincent 2D at the CEC 2013 budgets,
+/// 40 seeds: with 2, 0.969 and 0.993 of their optima; 3, 0.975 and 0.996;
+/// 7, 0.975 and 0.995. bbob at 1000·d and 10⁴·d the same for 2 and 3.)
+pub const DUPLICATE_SHIFT: u64 = 3;
 /// A run whose rewards, projected on, stay below another lineage's tip
 /// retires (see the module and `Run::ceiling`): the projection adds the
 /// larger of this many times the improvement a geometric convergence still
@@ -331,6 +358,9 @@ pub(crate) struct Lineages {
     spent: [u64; 2],
     // The probes asked (see `probe`).
     probes: u64,
+    // Large runs retired as duplicates of a converged mode (see
+    // `next_is_large`).
+    large_duplicates: u64,
     // The tips of the last lineages retired as converged (at most MAX_LIVE),
     // for the duplicate test.
     done: VecDeque<(Vec<Real>, Real)>,
@@ -369,6 +399,7 @@ impl PartialEq for Lineages {
             && self.doublings == o.doublings
             && self.spent == o.spent
             && self.probes == o.probes
+            && self.large_duplicates == o.large_duplicates
             && self.done == o.done
     }
 }
@@ -566,9 +597,12 @@ impl Lineages {
     }
 
     /// Whether the next run starts in the large regime: the first, and then
-    /// whenever the large regime has spent no more trials than the small.
+    /// whenever the small regime has spent at least k times the large
+    /// regime's trials, k = 1 + the large runs retired as duplicates, at most
+    /// 1 + [`DUPLICATE_SHIFT`] (see the module).
     fn next_is_large(&self) -> bool {
-        self.started == 0 || self.spent[1] >= self.spent[0]
+        let k = 1 + self.large_duplicates.min(DUPLICATE_SHIFT);
+        self.started == 0 || self.spent[1] >= self.spent[0].saturating_mul(k)
     }
 
     /// Asks into `out` the next point of waiting founder `f`'s hill-valley
@@ -646,7 +680,7 @@ impl Lineages {
         };
     }
 
-    /// A new run at `tip` in the regime that has spent fewer trials (the
+    /// A new run at `tip` in the regime [`Self::next_is_large`] picks (the
     /// first with λ0 and σ0, counted as small: see the module).
     fn start<R: Rng + ?Sized>(&mut self, rng: &mut R, tip: &[Real]) -> Run {
         let d = tip.len();
@@ -819,12 +853,13 @@ impl Lineages {
         let d = run.mean.len();
         run.generation(&mut self.scratch, lin.reward, bounds);
         let converged = run.finished(d, lin.reward);
-        let step = run.step();
-        let retire = converged
-            || step < DUPLICATE_SIGMA && self.duplicate(j, step, bounds)
-            || self.dominated(j, d);
-        if !retire {
+        let (step, large) = (run.step(), run.large);
+        let duplicate = !converged && step < DUPLICATE_SIGMA && self.duplicate(j, step, bounds);
+        if !(converged || duplicate || self.dominated(j, d)) {
             return false;
+        }
+        if duplicate && large {
+            self.large_duplicates += 1;
         }
         let done = self.live.swap_remove(j);
         if converged {
@@ -980,6 +1015,7 @@ impl Lineages {
                         }))
             })
             && self.retired <= self.founded
+            && self.large_duplicates <= self.retired
             // Ids are handed out as lineages are founded, one per told θ.
             && self.founded == self.next_id
             && self.founded <= told
@@ -1876,6 +1912,56 @@ mod tests {
         assert!(!ls.probe(0, &mut x, &b) && ls.live[0].probe == Probe::Untested(2));
         let mut forged = ls.clone();
         forged.probes = 11; // more than five per founder
+        assert!(ls.is_consistent(&b, u64::MAX) && !forged.is_consistent(&b, u64::MAX));
+    }
+
+    #[test]
+    fn a_large_run_retired_as_a_duplicate_shifts_the_restarts_to_the_small_regime() {
+        // A large run from a founder in the basin of the converged mode at
+        // 0.25 converges back to it and retires as its duplicate.
+        let b = Bounds::new(&[(0.0, 1.0)]).unwrap();
+        let f = |x: Real| -real::fabs(x - 0.25);
+        let mut ls = converged_at(0.25, &b);
+        ls.spent = [100, 100];
+        assert!(ls.next_is_large());
+        ls.told(&[0.3], f(0.3), &b);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+        let mut x = [0.0];
+        let mut large = false;
+        while ls.can_exploit() {
+            ls.ask(&mut rng, &mut x, &b, Boundary::Reflect, 1);
+            large |= ls
+                .live
+                .first()
+                .and_then(|l| l.run.as_ref())
+                .is_some_and(|r| r.large);
+            ls.told(&x, f(x[0]), &b);
+        }
+        assert!(large);
+        assert_eq!(
+            (ls.counts(), ls.done.len(), ls.large_duplicates),
+            ((2, 2), 1, 1)
+        );
+        // The small regime now goes next until it has spent twice the large
+        // regime's trials.
+        ls.spent = [100, 199];
+        assert!(!ls.next_is_large());
+        ls.spent = [100, 200];
+        assert!(ls.next_is_large());
+        // At most 1 + DUPLICATE_SHIFT times.
+        let mut many = ls.clone();
+        many.large_duplicates = 1000;
+        many.retired = 1000;
+        many.founded = 1000;
+        many.next_id = 1000;
+        many.started = 1000;
+        many.spent = [100, 100 * (1 + DUPLICATE_SHIFT) - 1];
+        assert!(!many.next_is_large());
+        many.spent[1] += 1;
+        assert!(many.next_is_large());
+        // No more duplicates than retired lineages.
+        let mut forged = ls.clone();
+        forged.large_duplicates = forged.retired + 1;
         assert!(ls.is_consistent(&b, u64::MAX) && !forged.is_consistent(&b, u64::MAX));
     }
 
