@@ -45,7 +45,7 @@
 //!   instances 1–3, reached 0.82 of its targets instead of all. Optima on
 //!   the bounds pay for redrawing: the CEC 2013 five-uneven-peak trap,
 //!   whose two optima are its bounds, had 0.96 of them found over 40 seeds
-//!   instead of all; 0.975 since the shift of the restarts below.) When
+//!   instead of all; 0.950 since the shift of the restarts below.) When
 //!   every draw leaves the box, as for a mean against a bound in several
 //!   coordinates, the last is reflected, and x
 //!   is the sample itself (the ask keeps it), so a mean against a bound is
@@ -78,27 +78,34 @@
 //!   large, the first run's trials bought the small regime as many again
 //!   before any doubled population: bbob's ECDF at 1000·d, three seeds, was
 //!   0.004–0.018 lower at d = 2, 3, 5, 10, and the step ellipsoid f7 at d = 10
-//!   reached 0.37 of its targets instead of 0.70.) A large run that retires as
-//!   a duplicate (below) found nothing the search did not have: each one
-//!   raises the small regime's share by one part, up to [`DUPLICATE_SHIFT`],
-//!   so the large regime starts only once the small one has spent k times its
-//!   trials, k = 1 + those runs. A landscape of many good optima, where large
-//!   runs keep converging to found ones, then spends its restarts on the local
-//!   searches that find the others, while one where large runs keep finding
-//!   better optima (Rastrigin-like) keeps the even split. (The adaptive split
-//!   of NBIPOP-aCMA-ES, Loshchilov 2013, gives twice the trials to the regime
-//!   whose run last raised the best reward instead; on the CEC niching
-//!   functions, whose optima are equal, the large regime that reaches one
-//!   first then keeps the budget: Shubert 0.89 and Vincent 0.84 of their
-//!   optima over 20 seeds, against 0.92 and 0.96 then.) (At the CEC 2013
-//!   budgets the large runs took three fifths of Shubert's and Vincent's
-//!   trials, half of them in duplicates: with the shift, 40 seeds, 0.975 of
-//!   Shubert's optima found instead of 0.931 and 0.996 of Vincent's instead of
-//!   0.947. bbob at 1000·d, three seeds, 0.825 / 0.748 / 0.684 / 0.617 → 0.826
-//!   / 0.749 / 0.685 / 0.618 at d = 2, 3, 5, 10; at 10⁴·d 0.840 → 0.842 at d =
-//!   5. A fixed 2:1 split gave Shubert and Vincent 0.968 and 0.985 but cost
-//!   bbob's Rastrigin-like f15–f19 at d = 5, 10⁴·d, instances 1–3, 0.773 →
-//!   0.627 of their targets.)
+//!   reached 0.37 of its targets instead of 0.70.) A large run that ends
+//!   (converged, flat or unable to catch up) within [`DUPLICATE_SIGMA`] of the
+//!   width of a converged mode at least as good found nothing the search did
+//!   not have: each one raises the small regime's share by one part, up to
+//!   [`DUPLICATE_SHIFT`], so the large regime starts only once the small one
+//!   has spent k times its trials, k = 1 + those runs. A landscape of many
+//!   good optima, where large runs keep converging to found ones, then spends
+//!   its restarts on the local searches that find the others, while one where
+//!   large runs keep finding better optima (Rastrigin-like) keeps the even
+//!   split. A large run is never retired as a duplicate on its way (below): it
+//!   may pass a mode on its way to a better one. (At the CEC 2013 budgets the
+//!   large runs took three fifths of Shubert's and Vincent's trials, half of
+//!   them as duplicates. Over 40 seeds, with both rules, 0.964 of Shubert's
+//!   optima are found instead of 0.931, 0.996 of Vincent's instead of 0.947,
+//!   and 0.950 of the Five-uneven-peak trap's instead of 0.963; bbob at
+//!   1000·d, three seeds, 0.826 / 0.754 / 0.685 / 0.622 instead of 0.825 /
+//!   0.748 / 0.684 / 0.617 at d = 2, 3, 5, 10, the Schaffer functions f17 and
+//!   f18 at d = 3 0.863 and 0.726 of their targets instead of 0.783 and 0.668,
+//!   and at 10⁴·d 0.951 / 0.899 / 0.868 instead of 0.936 / 0.889 / 0.840 at d
+//!   = 2, 3, 5. With the shift alone, large runs still retired as duplicates:
+//!   Shubert 0.975, Vincent 0.996, bbob at 1000·d 0.826 / 0.749 / 0.685 /
+//!   0.618. A fixed 2:1 split gave Shubert and Vincent 0.968 and 0.985 but
+//!   cost bbob's f15–f19 at d = 5, 10⁴·d, instances 1–3, 0.773 → 0.627 of
+//!   their targets. The adaptive split of NBIPOP-aCMA-ES, Loshchilov 2013,
+//!   which gives twice the trials to the regime whose run last raised the best
+//!   reward, lets on the CEC niching functions, whose optima are equal, the
+//!   large regime that reaches one first keep the budget: Shubert 0.89 and
+//!   Vincent 0.84 of their optima over 20 seeds, against 0.92 and 0.96 then.)
 //! - **Runs that cannot catch up.** Once a run has a full window of
 //!   generations (as for the flat test), it retires when the most its
 //!   rewards can still reach is below another lineage's tip: the window's
@@ -132,11 +139,12 @@
 //!   most five trials per founder, against the hundreds of a run, and
 //!   probes take at most a fifth of the trials the runs have had, so a
 //!   landscape of one basin, where every founder fails, still restarts.
-//! - **Duplicates.** A lineage whose tip comes within [`DUPLICATE_STEPS`] of
-//!   its steps of a converged mode's tip at least as good, once its steps are
-//!   below [`DUPLICATE_SIGMA`] of the width, retires without counting as a
-//!   mode: each mode is refined once. At most [`MAX_LIVE`] lineages are
-//!   live; a new one beyond that displaces the worst.
+//! - **Duplicates.** A small run whose tip comes within [`DUPLICATE_STEPS`]
+//!   of its steps of a converged mode's tip at least as good, once its steps
+//!   are below [`DUPLICATE_SIGMA`] of the width, retires without counting as
+//!   a mode: each mode is refined once. A large run does not (see the
+//!   restarts). At most [`MAX_LIVE`] lineages are live; a new one beyond
+//!   that displaces the worst.
 //!
 //! A child is matched to its lineage through the θ it was asked with, as in
 //! [`crate::local_scale`].
@@ -202,11 +210,12 @@ pub const MAX_DOUBLINGS: u32 = 8;
 pub const DUPLICATE_STEPS: Real = 3.0;
 /// …once its step is below this fraction of the width.
 pub const DUPLICATE_SIGMA: Real = 0.01;
-/// Each large run retired as a duplicate raises the small regime's share of
-/// the restarts' trials by one part, up to this many: from 1:1 to at most
-/// 4:1 (see the module). (Shubert and Vincent 2D at the CEC 2013 budgets,
-/// 40 seeds: with 2, 0.969 and 0.993 of their optima; 3, 0.975 and 0.996;
-/// 7, 0.975 and 0.995. bbob at 1000·d and 10⁴·d the same for 2 and 3.)
+/// Each large run that ends at a converged mode at least as good raises the
+/// small regime's share of the restarts' trials by one part, up to this
+/// many: from 1:1 to at most 4:1 (see the module). (Measured with large runs
+/// retired as duplicates, Shubert and Vincent 2D at the CEC 2013 budgets, 40
+/// seeds: with 2, 0.969 and 0.993 of their optima; 3, 0.975 and 0.996; 7,
+/// 0.975 and 0.995. bbob at 1000·d and 10⁴·d the same for 2 and 3.)
 pub const DUPLICATE_SHIFT: u64 = 3;
 /// A run whose rewards, projected on, stay below another lineage's tip
 /// retires (see the module and `Run::ceiling`): the projection adds the
@@ -358,7 +367,7 @@ pub(crate) struct Lineages {
     spent: [u64; 2],
     // The probes asked (see `probe`).
     probes: u64,
-    // Large runs retired as duplicates of a converged mode (see
+    // Large runs that ended at a converged mode at least as good (see
     // `next_is_large`).
     large_duplicates: u64,
     // The tips of the last lineages retired as converged (at most MAX_LIVE),
@@ -598,8 +607,8 @@ impl Lineages {
 
     /// Whether the next run starts in the large regime: the first, and then
     /// whenever the small regime has spent at least k times the large
-    /// regime's trials, k = 1 + the large runs retired as duplicates, at most
-    /// 1 + [`DUPLICATE_SHIFT`] (see the module).
+    /// regime's trials, k = 1 + the large runs that ended at a converged mode
+    /// at least as good, at most 1 + [`DUPLICATE_SHIFT`] (see the module).
     fn next_is_large(&self) -> bool {
         let k = 1 + self.large_duplicates.min(DUPLICATE_SHIFT);
         self.started == 0 || self.spent[1] >= self.spent[0].saturating_mul(k)
@@ -854,11 +863,14 @@ impl Lineages {
         run.generation(&mut self.scratch, lin.reward, bounds);
         let converged = run.finished(d, lin.reward);
         let (step, large) = (run.step(), run.large);
-        let duplicate = !converged && step < DUPLICATE_SIGMA && self.duplicate(j, step, bounds);
+        // A large run searches beyond its founder's basin, and may pass a
+        // mode on its way to a better one: it is no duplicate on the way.
+        let duplicate =
+            !converged && !large && step < DUPLICATE_SIGMA && self.duplicate(j, step, bounds);
         if !(converged || duplicate || self.dominated(j, d)) {
             return false;
         }
-        if duplicate && large {
+        if large && self.ended_at_a_mode(j, bounds) {
             self.large_duplicates += 1;
         }
         let done = self.live.swap_remove(j);
@@ -895,6 +907,16 @@ impl Lineages {
         self.done
             .iter()
             .any(|(tip, r)| *r >= lin.reward && distance2(tip, &lin.tip, bounds) < reach * reach)
+    }
+
+    /// Whether lineage `j`'s tip lies within [`DUPLICATE_SIGMA`] of the width
+    /// of a converged mode's tip at least as good.
+    fn ended_at_a_mode(&self, j: usize, bounds: &Bounds) -> bool {
+        let lin = &self.live[j];
+        let reach = DUPLICATE_SIGMA * DUPLICATE_SIGMA;
+        self.done
+            .iter()
+            .any(|(tip, r)| *r >= lin.reward && distance2(tip, &lin.tip, bounds) < reach)
     }
 
     /// A running lineage with room in its generation (fewer than 2λ told or
@@ -1916,9 +1938,10 @@ mod tests {
     }
 
     #[test]
-    fn a_large_run_retired_as_a_duplicate_shifts_the_restarts_to_the_small_regime() {
+    fn a_large_run_that_ends_at_a_found_mode_shifts_the_restarts_to_the_small_regime() {
         // A large run from a founder in the basin of the converged mode at
-        // 0.25 converges back to it and retires as its duplicate.
+        // 0.25 is not cut short as its duplicate: it converges (a second
+        // converged mode), back at 0.25, and so found nothing new.
         let b = Bounds::new(&[(0.0, 1.0)]).unwrap();
         let f = |x: Real| -real::fabs(x - 0.25);
         let mut ls = converged_at(0.25, &b);
@@ -1940,7 +1963,7 @@ mod tests {
         assert!(large);
         assert_eq!(
             (ls.counts(), ls.done.len(), ls.large_duplicates),
-            ((2, 2), 1, 1)
+            ((2, 2), 2, 1)
         );
         // The small regime now goes next until it has spent twice the large
         // regime's trials.
