@@ -865,12 +865,14 @@ impl Lineages {
         let (step, large) = (run.step(), run.large);
         // A large run searches beyond its founder's basin, and may pass a
         // mode on its way to a better one: it is no duplicate on the way.
-        let duplicate =
-            !converged && !large && step < DUPLICATE_SIGMA && self.duplicate(j, step, bounds);
+        let duplicate = !converged
+            && !large
+            && step < DUPLICATE_SIGMA
+            && self.near_a_mode(j, DUPLICATE_STEPS * step, bounds);
         if !(converged || duplicate || self.dominated(j, d)) {
             return false;
         }
-        if large && self.ended_at_a_mode(j, bounds) {
+        if large && self.near_a_mode(j, DUPLICATE_SIGMA, bounds) {
             self.large_duplicates += 1;
         }
         let done = self.live.swap_remove(j);
@@ -898,25 +900,15 @@ impl Lineages {
             .any(|r| r > ceiling)
     }
 
-    /// Whether lineage `j`, with step length `step`, has come within
-    /// [`DUPLICATE_STEPS`] steps of a converged mode's tip at least as good.
-    /// Distances are in units of each width.
-    fn duplicate(&self, j: usize, step: Real, bounds: &Bounds) -> bool {
+    /// Whether lineage `j`'s tip lies within `reach` (a fraction of each
+    /// width) of a converged mode's tip at least as good: for a small run,
+    /// [`DUPLICATE_STEPS`] of its steps (a duplicate); for a large one that
+    /// ended, [`DUPLICATE_SIGMA`] (see the module).
+    fn near_a_mode(&self, j: usize, reach: Real, bounds: &Bounds) -> bool {
         let lin = &self.live[j];
-        let reach = DUPLICATE_STEPS * step;
         self.done
             .iter()
             .any(|(tip, r)| *r >= lin.reward && distance2(tip, &lin.tip, bounds) < reach * reach)
-    }
-
-    /// Whether lineage `j`'s tip lies within [`DUPLICATE_SIGMA`] of the width
-    /// of a converged mode's tip at least as good.
-    fn ended_at_a_mode(&self, j: usize, bounds: &Bounds) -> bool {
-        let lin = &self.live[j];
-        let reach = DUPLICATE_SIGMA * DUPLICATE_SIGMA;
-        self.done
-            .iter()
-            .any(|(tip, r)| *r >= lin.reward && distance2(tip, &lin.tip, bounds) < reach)
     }
 
     /// A running lineage with room in its generation (fewer than 2λ told or
@@ -1974,10 +1966,6 @@ mod tests {
         // At most 1 + DUPLICATE_SHIFT times.
         let mut many = ls.clone();
         many.large_duplicates = 1000;
-        many.retired = 1000;
-        many.founded = 1000;
-        many.next_id = 1000;
-        many.started = 1000;
         many.spent = [100, 100 * (1 + DUPLICATE_SHIFT) - 1];
         assert!(!many.next_is_large());
         many.spent[1] += 1;
