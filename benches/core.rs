@@ -24,7 +24,11 @@ use std::time::{Duration, Instant};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
-use rlpf::{Cdf, Config, Real, Rlpf, Search};
+use rlpf::{Cdf, Config, Real, Rlpf};
+
+#[path = "workload.rs"]
+mod workload;
+use workload::{prepared, sphere, trials};
 
 const SIZES: [usize; 4] = [1_000, 10_000, 100_000, 1_000_000];
 // Pre-drawn uniforms, cycled through so the branch predictor cannot learn one z.
@@ -115,40 +119,6 @@ fn cdf_invert(c: &mut Criterion) {
     group.finish();
 }
 
-fn sphere(theta: &[Real]) -> Real {
-    -theta.iter().map(|x| x * x).sum::<Real>()
-}
-
-/// An optimiser on [-5, 5]^d holding exactly n particles: n − 64 uniform
-/// random θ told in one batch, then 64 ordinary ask/tell trials. `kind`: the
-/// defaults (the lineage search), the particle search, or the paper's
-/// configuration (`Config::paper`).
-fn prepared(d: usize, n: usize, kind: &str) -> Rlpf {
-    const WARM: usize = 64;
-    let bounds = vec![(-5.0, 5.0); d];
-    let cfg = match kind {
-        "paper" => Config::paper(&bounds).unwrap(),
-        "particles" => Config::new(&bounds).unwrap().search(Search::Particles),
-        _ => Config::new(&bounds).unwrap(),
-    }
-    .seed(4);
-    let mut opt = Rlpf::new(cfg).unwrap();
-    let mut r = rng(5);
-    let m = n - WARM;
-    let thetas: Vec<Real> = (0..m * d)
-        .map(|_| -5.0 + 10.0 * r.random::<Real>())
-        .collect();
-    let rewards: Vec<Real> = thetas.chunks_exact(d).map(sphere).collect();
-    opt.tell_batch(&thetas, &rewards).unwrap();
-    let mut theta = vec![0.0; d];
-    for _ in 0..WARM {
-        opt.ask_into(&mut theta).unwrap();
-        opt.tell(&theta, sphere(&theta)).unwrap();
-    }
-    assert_eq!(opt.len(), n);
-    opt
-}
-
 fn ask_tell(c: &mut Criterion) {
     let mut group = c.benchmark_group("ask_tell");
     group.throughput(Throughput::Elements(1));
@@ -188,10 +158,7 @@ fn ask_tell(c: &mut Criterion) {
                         opt.ask_into(&mut theta).unwrap();
                         opt.tell(&theta, sphere(&theta)).unwrap();
                         let start = Instant::now();
-                        for _ in 0..k {
-                            opt.ask_into(black_box(&mut theta)).unwrap();
-                            opt.tell(&theta, sphere(&theta)).unwrap();
-                        }
+                        trials(&mut opt, &mut theta, k);
                         total += start.elapsed();
                         black_box(&opt);
                         left -= k;

@@ -339,6 +339,11 @@ pub(crate) struct Run {
     // and its children asked but not told yet.
     ys: Vec<Real>,
     rs: Vec<Real>,
+    // Each step's squared length in C's metric, ‖A⁻¹y‖², measured when it
+    // is told for its clip and read again by the negative weights (derived
+    // from A⁻¹, like it: recomputed on restore).
+    #[cfg_attr(feature = "serde", serde(skip))]
+    norms: Vec<Real>,
     open: u64,
     generation: u64,
     // The best and the worst reward of each of the last generations, oldest
@@ -541,21 +546,28 @@ impl Lineages {
                 let v: Real = rng.sample(StandardNormal);
                 work.push(v);
             }
+            work.extend(core::iter::repeat_n(0.0, d));
+            let (z, xs) = work.split_at_mut(d);
             let mut inside = true;
-            for j in 0..d {
-                // A is lower triangular: row j needs z_0 … z_j.
-                let y = lower_row(&run.a, j, &work[..d]);
-                let x = run.mean[j] + run.sigma * bounds.width(j) * y;
-                inside &= x >= bounds.low()[j] && x <= bounds.high()[j];
-                work.push(x);
+            let boxed = bounds.low().iter().zip(bounds.high());
+            for (((x, y), &m), (&lo, &hi)) in xs
+                .iter_mut()
+                .zip(lower_rows(&run.a, z))
+                .zip(&run.mean)
+                .zip(boxed)
+            {
+                *x = m + run.sigma * (hi - lo) * y;
+                inside &= *x >= lo && *x <= hi;
             }
             if inside {
                 break;
             }
         }
-        for j in 0..d {
-            let (lo, hi) = (bounds.low()[j], bounds.high()[j]);
-            let mut x = work[d + j];
+        let boxed = bounds.low().iter().zip(bounds.high());
+        for (((o, sample), &m), (&lo, &hi)) in
+            out.iter_mut().zip(&mut work[d..]).zip(&run.mean).zip(boxed)
+        {
+            let mut x = *sample;
             if !(x >= lo && x <= hi) {
                 x = match boundary {
                     Boundary::Clip => x.clamp(lo, hi),
@@ -563,11 +575,11 @@ impl Lineages {
                     _ => x.clamp(lo, hi),
                 };
             }
-            out[j] = if x.is_nan() { run.mean[j] } else { x }.clamp(lo, hi);
-            if fold(work[d + j], lo, hi).to_bits() != out[j].to_bits() {
+            *o = if x.is_nan() { m } else { x }.clamp(lo, hi);
+            if fold(*sample, lo, hi).to_bits() != o.to_bits() {
                 // Not a point that folds to θ (not finite, or a box too narrow
                 // or too wide to reflect in): the θ asked stands for it.
-                work[d + j] = out[j];
+                *sample = *o;
             }
         }
         let entry = Open {
@@ -724,6 +736,7 @@ impl Lineages {
             p_c: alloc::vec![0.0; d],
             ys: Vec::new(),
             rs: Vec::new(),
+            norms: Vec::new(),
             open: 0,
             generation: 0,
             history: VecDeque::new(),
@@ -821,20 +834,25 @@ impl Lineages {
         // The step from the mean now, clipped in C's metric (see the module).
         let start = run.ys.len();
         // A step below what σ·width resolves (a box of subnormal width) is none.
-        run.ys.extend((0..d).map(|k| {
-            let y = (sample[k] - run.mean[k]) / (run.sigma * bounds.width(k));
-            if y.is_finite() {
-                y
-            } else {
-                0.0
-            }
-        }));
+        let widths = bounds.high().iter().zip(bounds.low()).map(|(h, l)| h - l);
+        run.ys
+            .extend(sample.iter().zip(&run.mean).zip(widths).map(|((x, m), w)| {
+                let y = (x - m) / (run.sigma * w);
+                if y.is_finite() {
+                    y
+                } else {
+                    0.0
+                }
+            }));
         let y = &mut run.ys[start..];
-        let length = real::sqrt(lower_norm2(&run.a_inv, y));
+        let mut n2 = lower_norm2(&run.a_inv, y);
+        let length = real::sqrt(n2);
         let cap = step_cap(d);
         if length > cap {
             y.iter_mut().for_each(|v| *v *= cap / length);
+            n2 = lower_norm2(&run.a_inv, y);
         }
+        run.norms.push(n2);
         run.rs.push(r);
         // A generation ends once λ children are told and none of it is still
         // out, so a batch larger than λ makes one generation; an ask once λ
@@ -980,11 +998,14 @@ impl Lineages {
                 run.a.resize(d * d, 0.0);
                 run.a_inv.resize(d * d, 0.0);
                 let cap = 2.0 * step_cap(d);
-                cholesky(&run.c, &mut run.a, &mut run.a_inv)
-                    && run
-                        .ys
-                        .chunks_exact(d)
-                        .all(|y| lower_norm2(&run.a_inv, y) <= cap * cap)
+                if !cholesky(&run.c, &mut run.a, &mut run.a_inv) {
+                    return false;
+                }
+                run.norms.clear();
+                let a_inv = &run.a_inv;
+                run.norms
+                    .extend(run.ys.chunks_exact(d).map(|y| lower_norm2(a_inv, y)));
+                run.norms.iter().all(|&n2| n2 <= cap * cap)
             })
     }
 
@@ -1270,13 +1291,14 @@ impl Run {
         work.clear();
         work.resize(2 * d, 0.0);
         for (i, &k) in order.iter().take(mu).enumerate() {
-            for j in 0..d {
-                work[j] += w[i] * self.ys[k * d + j];
+            let y = &self.ys[k * d..(k + 1) * d];
+            for (acc, &v) in work[..d].iter_mut().zip(y) {
+                *acc += w[i] * v;
             }
         }
         let (yw, white) = work.split_at_mut(d);
-        for j in 0..d {
-            white[j] = lower_row(&self.a_inv, j, yw);
+        for (v, r) in white.iter_mut().zip(lower_rows(&self.a_inv, yw)) {
+            *v = r;
         }
         let gs = real::sqrt(cs * (2.0 - cs) * mueff);
         for j in 0..d {
@@ -1297,8 +1319,7 @@ impl Run {
         let keep = 1.0 - c1 - cmu * sum_w + if hsig { 0.0 } else { c1 * cc * (2.0 - cc) };
         // A negative weight acts on the step's direction only: w·d/‖A⁻¹y‖².
         for (i, &k) in order.iter().enumerate().skip(mu) {
-            let y = &self.ys[k * d..(k + 1) * d];
-            let n2 = lower_norm2(&self.a_inv, y);
+            let n2 = self.norms[k];
             w[i] = if n2 > 0.0 { w[i] * df / n2 } else { 0.0 };
         }
         // Rank-one and rank-λ; the lower triangle, mirrored. The rank-λ sums
@@ -1334,9 +1355,9 @@ impl Run {
         }
         // m ← m + σ·y_w: a convex combination of children in the box, up to
         // rounding (and the clip, which only shortens steps).
-        for j in 0..d {
-            let (lo, hi) = (bounds.low()[j], bounds.high()[j]);
-            self.mean[j] = (self.mean[j] + self.sigma * bounds.width(j) * yw[j]).clamp(lo, hi);
+        let boxed = bounds.low().iter().zip(bounds.high());
+        for ((m, &y), (&lo, &hi)) in self.mean.iter_mut().zip(yw).zip(boxed) {
+            *m = (*m + self.sigma * (hi - lo) * y).clamp(lo, hi);
         }
         self.sigma = real::fmin(
             self.sigma * real::exp(real::fmin(1.0, cs / ds * (ps / chi - 1.0))),
@@ -1375,6 +1396,7 @@ impl Run {
         self.generation += 1;
         self.ys.clear();
         self.rs.clear();
+        self.norms.clear();
         self.open = 0;
     }
 
@@ -1420,22 +1442,18 @@ impl Run {
     }
 }
 
-/// Row i of the lower-triangular matrix `m` (row-major, d×d with d the
-/// length of `v`) times `v`: the d(d + 1)/2 products of A·z and A⁻¹·y.
-fn lower_row(m: &[Real], i: usize, v: &[Real]) -> Real {
-    let d = v.len();
-    (0..=i).map(|k| m[i * d + k] * v[k]).sum()
+/// The lower-triangular matrix `m` (row-major, d×d with d the length of
+/// `v`) times `v`, row by row: the d(d + 1)/2 products of A·z and A⁻¹·y.
+fn lower_rows<'a>(m: &'a [Real], v: &'a [Real]) -> impl Iterator<Item = Real> + 'a {
+    m.chunks_exact(v.len())
+        .enumerate()
+        .map(move |(i, row)| row[..=i].iter().zip(v).map(|(a, b)| a * b).sum())
 }
 
 /// ‖m·v‖² for the lower-triangular `m`: a step's squared length in C's
 /// metric when `m` is A⁻¹.
 fn lower_norm2(m: &[Real], v: &[Real]) -> Real {
-    (0..v.len())
-        .map(|i| {
-            let r = lower_row(m, i, v);
-            r * r
-        })
-        .sum()
+    lower_rows(m, v).map(|r| r * r).sum()
 }
 
 /// The lower Cholesky factor A of the symmetric C (C = AAᵀ) and A⁻¹, both
@@ -1447,25 +1465,27 @@ fn cholesky(c: &[Real], a: &mut [Real], a_inv: &mut [Real]) -> bool {
     // columns, so their divisions overlap (a row at a time, each waits on the
     // one before). Every entry is the same sum in the same order either way.
     for k in 0..d {
-        let s: Real = c[k * d + k] - (0..k).map(|m| a[k * d + m] * a[k * d + m]).sum::<Real>();
+        let s: Real = c[k * d + k] - a[k * d..k * d + k].iter().map(|v| v * v).sum::<Real>();
         if !(s > 0.0 && s.is_finite()) {
             return false;
         }
         a[k * d + k] = real::sqrt(s);
         for i in k + 1..d {
-            let s: Real = c[i * d + k] - (0..k).map(|m| a[i * d + m] * a[k * d + m]).sum::<Real>();
+            let (row_k, row_i) = (&a[k * d..k * d + k], &a[i * d..i * d + k]);
+            let s: Real = c[i * d + k] - row_i.iter().zip(row_k).map(|(x, y)| x * y).sum::<Real>();
             a[i * d + k] = s / a[k * d + k];
         }
     }
     // A⁻¹, lower triangular, a row at a time (a row needs only the rows above
     // it, so its divisions overlap too).
     a_inv.iter_mut().for_each(|v| *v = 0.0);
-    for i in 0..d {
-        for col in 0..=i {
-            let s: Real = (col..i).map(|m| a[i * d + m] * a_inv[m * d + col]).sum();
-            let e = if i == col { 1.0 } else { 0.0 };
-            a_inv[i * d + col] = (e - s) / a[i * d + i];
+    for (i, a_row) in a.chunks_exact(d).enumerate() {
+        let (above, row) = a_inv.split_at_mut(i * d);
+        for col in 0..i {
+            let s: Real = (col..i).map(|m| a_row[m] * above[m * d + col]).sum();
+            row[col] = (0.0 - s) / a_row[i];
         }
+        row[i] = 1.0 / a_row[i];
     }
     a_inv.iter().all(|v| v.is_finite())
 }
@@ -1536,6 +1556,8 @@ mod tests {
             for _ in 0..4 {
                 for _ in 0..lambda {
                     run.ys.extend((0..d).map(|_| rng.random::<Real>() - 0.5));
+                    let n2 = lower_norm2(&run.a_inv, &run.ys[run.ys.len() - d..]);
+                    run.norms.push(n2);
                     run.rs.push(rng.random());
                 }
                 let mut fresh = run.clone();
