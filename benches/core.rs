@@ -28,7 +28,7 @@ use rlpf::{Cdf, Config, Real, Rlpf};
 
 #[path = "workload.rs"]
 mod workload;
-use workload::{prepared, sphere, trials};
+use workload::{fresh, prepared, sphere, trials};
 
 const SIZES: [usize; 4] = [1_000, 10_000, 100_000, 1_000_000];
 // Pre-drawn uniforms, cycled through so the branch predictor cannot learn one z.
@@ -154,9 +154,7 @@ fn ask_tell(c: &mut Criterion) {
                     let mut total = Duration::ZERO;
                     while left > 0 {
                         let k = left.min(chunk);
-                        let mut opt = base.clone();
-                        opt.ask_into(&mut theta).unwrap();
-                        opt.tell(&theta, sphere(&theta)).unwrap();
+                        let mut opt = fresh(base, &mut theta);
                         let start = Instant::now();
                         trials(&mut opt, &mut theta, k);
                         total += start.elapsed();

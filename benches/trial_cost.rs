@@ -24,11 +24,7 @@ fn main() {
     let mut theta = vec![0.0; d];
     let chunk = (n / 20) as u64;
     for _ in 0..40 {
-        let mut opt = base.clone();
-        // Outside the count, as outside the timing of `ask_tell`: the clone
-        // has no spare capacity, so this trial's push reallocates.
-        opt.ask_into(&mut theta).unwrap();
-        opt.tell(&theta, workload::sphere(&theta)).unwrap();
+        let mut opt = workload::fresh(&base, &mut theta);
         workload::trials(&mut opt, &mut theta, chunk);
         std::hint::black_box(&opt);
     }

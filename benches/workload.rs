@@ -39,6 +39,16 @@ pub fn prepared(d: usize, n: usize, kind: &str) -> Rlpf {
     opt
 }
 
+/// A clone of `base` to run a chunk of trials on, after one trial: the clone
+/// has no spare capacity, so that trial's push reallocates, a cost a real
+/// run amortises over n pushes (outside what `ask_tell` times and counts).
+pub fn fresh(base: &Rlpf, theta: &mut [Real]) -> Rlpf {
+    let mut opt = base.clone();
+    opt.ask_into(theta).unwrap();
+    opt.tell(theta, sphere(theta)).unwrap();
+    opt
+}
+
 /// `k` trials, one `ask_into` and one `tell` each: what `ask_tell` times.
 #[inline(never)]
 pub fn trials(opt: &mut Rlpf, theta: &mut [Real], k: u64) {

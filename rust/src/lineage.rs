@@ -850,6 +850,8 @@ impl Lineages {
         let cap = step_cap(d);
         if length > cap {
             y.iter_mut().for_each(|v| *v *= cap / length);
+            // Measured again, not cap²: the length of the step as clipped,
+            // which the negative weights read (and `rederive` recomputes).
             n2 = lower_norm2(&run.a_inv, y);
         }
         run.norms.push(n2);
@@ -1483,8 +1485,10 @@ fn cholesky(c: &[Real], a: &mut [Real], a_inv: &mut [Real]) -> bool {
         let (above, row) = a_inv.split_at_mut(i * d);
         for col in 0..i {
             let s: Real = (col..i).map(|m| a_row[m] * above[m * d + col]).sum();
+            // 0 − s, not −s: a sum of 0 stays +0, as (e − s) gave it.
             row[col] = (0.0 - s) / a_row[i];
         }
+        // The diagonal, 1 − (an empty sum, −0), is exactly 1/a_ii.
         row[i] = 1.0 / a_row[i];
     }
     a_inv.iter().all(|v| v.is_finite())
@@ -1737,6 +1741,20 @@ mod tests {
         ls
     }
 
+    /// The reward of a landscape whose one peak is the mode of `converged_at(0.25, …)`.
+    fn to_the_mode(x: Real) -> Real {
+        -real::fabs(x - 0.25)
+    }
+
+    /// A founder told at `x` beside the converged mode at 0.25 of the box
+    /// `b`, once the regimes have spent `spent` trials.
+    fn founder_beside_the_mode(x: Real, spent: [u64; 2], b: &Bounds) -> Lineages {
+        let mut ls = converged_at(0.25, b);
+        ls.spent = spent;
+        ls.told(&[x], to_the_mode(x), b);
+        ls
+    }
+
     #[test]
     fn a_founder_starts_across_a_valley_and_retires_in_a_found_basin() {
         // Two peaks, at 0.25 and 0.75, a valley between; the one at 0.25 is
@@ -1924,26 +1942,21 @@ mod tests {
         // passes after its last point, as a large run searches beyond its
         // founder's basin.
         let b = Bounds::new(&[(0.0, 1.0)]).unwrap();
-        let f = |x: Real| -real::fabs(x - 0.25);
-        let mut ls = converged_at(0.25, &b);
-        ls.spent = [100, 100];
-        ls.told(&[0.35], f(0.35), &b);
+        let mut ls = founder_beside_the_mode(0.35, [100, 100], &b);
         let mut x = [0.0];
         for _ in PROBES {
             assert!(ls.probe(0, &mut x, &b));
-            ls.told(&x, f(x[0]), &b);
+            ls.told(&x, to_the_mode(x[0]), &b);
         }
         assert_eq!(
             (ls.live[0].probe, ls.counts()),
             (Probe::Passed(MAX_SIGMA), (2, 1))
         );
         // Probes take at most a fifth of the runs' trials: with 10, two.
-        let mut ls = converged_at(0.25, &b);
-        ls.spent = [10, 0];
-        ls.told(&[0.35], f(0.35), &b);
+        let mut ls = founder_beside_the_mode(0.35, [10, 0], &b);
         for _ in 0..2 {
             assert!(ls.probe(0, &mut x, &b));
-            ls.told(&x, f(x[0]), &b);
+            ls.told(&x, to_the_mode(x[0]), &b);
         }
         assert!(!ls.probe(0, &mut x, &b) && ls.live[0].probe == Probe::Untested(2));
         let mut forged = ls.clone();
@@ -1957,11 +1970,8 @@ mod tests {
         // 0.25 is not cut short as its duplicate: it converges (a second
         // converged mode), back at 0.25, and so found nothing new.
         let b = Bounds::new(&[(0.0, 1.0)]).unwrap();
-        let f = |x: Real| -real::fabs(x - 0.25);
-        let mut ls = converged_at(0.25, &b);
-        ls.spent = [100, 100];
+        let mut ls = founder_beside_the_mode(0.3, [100, 100], &b);
         assert!(ls.next_is_large());
-        ls.told(&[0.3], f(0.3), &b);
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
         let mut x = [0.0];
         let mut large = false;
@@ -1972,7 +1982,7 @@ mod tests {
                 .first()
                 .and_then(|l| l.run.as_ref())
                 .is_some_and(|r| r.large);
-            ls.told(&x, f(x[0]), &b);
+            ls.told(&x, to_the_mode(x[0]), &b);
         }
         assert!(large);
         assert_eq!(
