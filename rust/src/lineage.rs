@@ -540,6 +540,7 @@ impl Lineages {
         let work = &mut self.scratch.work;
         // x = m + σ·A·z (in work[d..], z in work[..d]), drawn again while it
         // leaves the box, at most RESAMPLES times in all (see the module).
+        let mut inside = false;
         for _ in 0..RESAMPLES {
             work.clear();
             for _ in 0..d {
@@ -548,38 +549,39 @@ impl Lineages {
             }
             work.extend(core::iter::repeat_n(0.0, d));
             let (z, xs) = work.split_at_mut(d);
-            let mut inside = true;
+            lower_mul(&run.a, z, xs);
+            inside = true;
             let boxed = bounds.low().iter().zip(bounds.high());
-            for (((x, y), &m), (&lo, &hi)) in xs
-                .iter_mut()
-                .zip(lower_rows(&run.a, z))
-                .zip(&run.mean)
-                .zip(boxed)
-            {
-                *x = m + run.sigma * (hi - lo) * y;
+            for ((x, &m), (&lo, &hi)) in xs.iter_mut().zip(&run.mean).zip(boxed) {
+                *x = m + run.sigma * (hi - lo) * *x;
                 inside &= *x >= lo && *x <= hi;
             }
             if inside {
                 break;
             }
         }
-        let boxed = bounds.low().iter().zip(bounds.high());
-        for (((o, sample), &m), (&lo, &hi)) in
-            out.iter_mut().zip(&mut work[d..]).zip(&run.mean).zip(boxed)
-        {
-            let mut x = *sample;
-            if !(x >= lo && x <= hi) {
-                x = match boundary {
-                    Boundary::Clip => x.clamp(lo, hi),
-                    _ if x.is_finite() => reflect(x, lo, hi),
-                    _ => x.clamp(lo, hi),
-                };
-            }
-            *o = if x.is_nan() { m } else { x }.clamp(lo, hi);
-            if fold(*sample, lo, hi).to_bits() != o.to_bits() {
-                // Not a point that folds to θ (not finite, or a box too narrow
-                // or too wide to reflect in): the θ asked stands for it.
-                *sample = *o;
+        if inside {
+            // θ is the sample itself: nothing to fold, no sample to keep.
+            out.copy_from_slice(&work[d..]);
+        } else {
+            let boxed = bounds.low().iter().zip(bounds.high());
+            for (((o, sample), &m), (&lo, &hi)) in
+                out.iter_mut().zip(&mut work[d..]).zip(&run.mean).zip(boxed)
+            {
+                let mut x = *sample;
+                if !(x >= lo && x <= hi) {
+                    x = match boundary {
+                        Boundary::Clip => x.clamp(lo, hi),
+                        _ if x.is_finite() => reflect(x, lo, hi),
+                        _ => x.clamp(lo, hi),
+                    };
+                }
+                *o = if x.is_nan() { m } else { x }.clamp(lo, hi);
+                if fold(*sample, lo, hi).to_bits() != o.to_bits() {
+                    // Not a point that folds to θ (not finite, or a box too
+                    // narrow or too wide to reflect in): the θ asked stands for it.
+                    *sample = *o;
+                }
             }
         }
         let entry = Open {
@@ -588,7 +590,8 @@ impl Lineages {
             generation: run.generation,
             // Kept where some coordinate was reflected (a clipped one is
             // measured from the θ asked, as it stands for its sample above).
-            sample: (boundary != Boundary::Clip && work[d..] != out[..]).then(|| work[d..].into()),
+            sample: (!inside && boundary != Boundary::Clip && work[d..] != out[..])
+                .then(|| work[d..].into()),
         };
         self.open(entry);
         match self.live[pick].run.as_mut() {
@@ -1299,9 +1302,7 @@ impl Run {
             }
         }
         let (yw, white) = work.split_at_mut(d);
-        for (v, r) in white.iter_mut().zip(lower_rows(&self.a_inv, yw)) {
-            *v = r;
-        }
+        lower_mul(&self.a_inv, yw, white);
         let gs = real::sqrt(cs * (2.0 - cs) * mueff);
         for j in 0..d {
             self.p_sigma[j] = (1.0 - cs) * self.p_sigma[j] + gs * white[j];
@@ -1444,18 +1445,43 @@ impl Run {
     }
 }
 
-/// The lower-triangular matrix `m` (row-major, d×d with d the length of
-/// `v`) times `v`, row by row: the d(d + 1)/2 products of A·z and A⁻¹·y.
-fn lower_rows<'a>(m: &'a [Real], v: &'a [Real]) -> impl Iterator<Item = Real> + 'a {
-    m.chunks_exact(v.len())
-        .enumerate()
-        .map(move |(i, row)| row[..=i].iter().zip(v).map(|(a, b)| a * b).sum())
+/// The rows of the lower-triangular matrix `m` (row-major, d×d with d the
+/// length of `v`) times `v`, each passed to `f` with its index in order:
+/// the d(d + 1)/2 products of A·z and A⁻¹·y. Two rows at a time: a pair
+/// shares its loads of `v` and its loop, and each row's sum adds its terms
+/// in order from −0, as `sum` does.
+#[inline(always)]
+fn lower_rows(m: &[Real], v: &[Real], mut f: impl FnMut(usize, Real)) {
+    let d = v.len();
+    for (i, rows) in m.chunks_exact(2 * d).enumerate() {
+        let i = 2 * i;
+        let (first, second) = rows.split_at(d);
+        let (mut s0, mut s1): (Real, Real) = (-0.0, -0.0);
+        for ((a, b), x) in first[..=i].iter().zip(&second[..=i]).zip(&v[..=i]) {
+            s0 += a * x;
+            s1 += b * x;
+        }
+        s1 += second[i + 1] * v[i + 1];
+        f(i, s0);
+        f(i + 1, s1);
+    }
+    if d % 2 == 1 {
+        let row = &m[(d - 1) * d..];
+        f(d - 1, row.iter().zip(v).map(|(a, b)| a * b).sum());
+    }
+}
+
+/// `m·v` into `out`, for the lower-triangular `m` ([`lower_rows`]).
+fn lower_mul(m: &[Real], v: &[Real], out: &mut [Real]) {
+    lower_rows(m, v, |i, r| out[i] = r);
 }
 
 /// ‖m·v‖² for the lower-triangular `m`: a step's squared length in C's
 /// metric when `m` is A⁻¹.
 fn lower_norm2(m: &[Real], v: &[Real]) -> Real {
-    lower_rows(m, v).map(|r| r * r).sum()
+    let mut n2: Real = -0.0;
+    lower_rows(m, v, |_, r| n2 += r * r);
+    n2
 }
 
 /// The lower Cholesky factor A of the symmetric C (C = AAᵀ) and A⁻¹, both
