@@ -137,10 +137,9 @@ fn ask_tell(c: &mut Criterion) {
             // a trial is ~10^7 trials, far more than n: letting the set grow
             // would measure a different n. So the trials run in chunks of n/20
             // on a fresh clone of the prepared optimiser (the set stays within
-            // 5% of n, ~0.07 in log2 n). The clone, and one untimed trial
-            // after it (the clone has no spare capacity, so that push
-            // reallocates, a cost amortised over n pushes in a real run),
-            // are outside the timing.
+            // 5% of n, ~0.07 in log2 n). The clone, and the room it reserves
+            // for the chunk (`workload::fresh`: costs a real run amortises
+            // over all its trials), are outside the timing.
             let chunk = (n / 20) as u64;
             let name = match kind {
                 "defaults" => format!("d{d}"),
@@ -154,7 +153,7 @@ fn ask_tell(c: &mut Criterion) {
                     let mut total = Duration::ZERO;
                     while left > 0 {
                         let k = left.min(chunk);
-                        let mut opt = fresh(base, &mut theta);
+                        let mut opt = fresh(base, k);
                         let start = Instant::now();
                         trials(&mut opt, &mut theta, k);
                         total += start.elapsed();

@@ -24,7 +24,7 @@ fn main() {
     let mut theta = vec![0.0; d];
     let chunk = (n / 20) as u64;
     for _ in 0..40 {
-        let mut opt = workload::fresh(&base, &mut theta);
+        let mut opt = workload::fresh(&base, chunk);
         workload::trials(&mut opt, &mut theta, chunk);
         std::hint::black_box(&opt);
     }

@@ -39,13 +39,15 @@ pub fn prepared(d: usize, n: usize, kind: &str) -> Rlpf {
     opt
 }
 
-/// A clone of `base` to run a chunk of trials on, after one trial: the clone
-/// has no spare capacity, so that trial's push reallocates, a cost a real
-/// run amortises over n pushes (outside what `ask_tell` times and counts).
-pub fn fresh(base: &Rlpf, theta: &mut [Real]) -> Rlpf {
+/// A clone of `base` to run a chunk of `k` trials on, with room reserved
+/// for them ([`Rlpf::try_reserve`]): the clone has no spare capacity, so its
+/// first push would reallocate the set, and a chunk that crosses a size at
+/// which the niche table doubles would rehash it (10³ particles at d = 10
+/// cross 1024 cells), costs a real run pays once over all its trials, not
+/// once per chunk (about 630 instructions a trial at 10³, in every mode).
+pub fn fresh(base: &Rlpf, k: u64) -> Rlpf {
     let mut opt = base.clone();
-    opt.ask_into(theta).unwrap();
-    opt.tell(theta, sphere(theta)).unwrap();
+    opt.try_reserve(k as usize).unwrap();
     opt
 }
 

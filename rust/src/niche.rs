@@ -113,6 +113,12 @@ impl Niches {
         }
     }
 
+    /// The table's size in slots, for tests of when it grows.
+    #[cfg(test)]
+    pub(crate) fn slots(&self) -> usize {
+        self.slots.len()
+    }
+
     /// Forgets every count.
     pub(crate) fn clear(&mut self) {
         self.slots.iter_mut().for_each(|s| *s = (EMPTY, 0));

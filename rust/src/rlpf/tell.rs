@@ -91,6 +91,21 @@ impl Rlpf {
         Ok(())
     }
 
+    /// Room for `additional` more tells, as `Vec::try_reserve`: the particle
+    /// set, the CDF and each particle's state grow to hold them, and the
+    /// niche table as if each opened a cell, so that those tells neither
+    /// reallocate nor rehash it. A loop that knows its budget can reserve it
+    /// once. Only capacities change, and the table's layout: no ask or tell
+    /// computes anything different (the checkpoint's bytes may differ). An
+    /// allocation that fails is an error that changes nothing.
+    pub fn try_reserve(&mut self, additional: usize) -> Result<()> {
+        self.reserve(additional)?;
+        match &mut self.sharing {
+            Some(sharing) => sharing.try_reserve(additional),
+            None => Ok(()),
+        }
+    }
+
     /// Room for `m` more particles in every buffer a tell appends to, so
     /// that a failed allocation is an error that changes nothing instead of
     /// an abort. Only capacities change, never the state.
@@ -412,6 +427,41 @@ mod tests {
                 })
             ));
             assert_eq!(opt, before);
+        }
+    }
+
+    #[test]
+    fn tells_within_a_reservation_neither_reallocate_nor_rehash() {
+        let cfg = || Config::new(&[(0.0, 1.0); 3]).unwrap().seed(3);
+        for cfg in [
+            cfg(),
+            cfg().sharing(false),
+            cfg().search(crate::Search::Particles),
+        ] {
+            let mut plain = Rlpf::new(cfg).unwrap();
+            let mut theta = [0.0; 3];
+            plain.ask_into(&mut theta).unwrap();
+            plain.tell(&theta, 0.0).unwrap();
+            let mut reserved = plain.clone();
+            reserved.try_reserve(300).unwrap();
+            // Where the buffers are, and the niche table's size: a
+            // reallocation moves the first two, a rehash changes the third.
+            let places = |o: &Rlpf| {
+                let slots = o.sharing.as_ref().map(|s| s.niches.slots());
+                (o.theta(0).as_ptr(), o.cdf().prefix_sums().as_ptr(), slots)
+            };
+            let before = places(&reserved);
+            for _ in 0..300 {
+                for opt in [&mut plain, &mut reserved] {
+                    opt.ask_into(&mut theta).unwrap();
+                    opt.tell(&theta, theta[0] - theta[1]).unwrap();
+                }
+            }
+            assert_eq!(places(&reserved), before);
+            assert_ne!(places(&plain), places(&reserved));
+            // Nothing any ask or tell computed differs.
+            assert_eq!(plain.particles(), reserved.particles());
+            assert_eq!(plain.cdf().prefix_sums(), reserved.cdf().prefix_sums());
         }
     }
 
