@@ -1335,26 +1335,44 @@ impl Run {
         rank_mu.fill(-0.0);
         for (m, &s) in order.iter().enumerate() {
             let y = &self.ys[s * d..(s + 1) * d];
-            let mut row = 0;
-            for i in 0..d {
+            // Two rows at a time (i and i + 1, i + 1 and i + 2 entries, in
+            // a row of the packed triangle), sharing their loads of y.
+            let mut rows = &mut rank_mu[..];
+            let mut i = 0;
+            while i + 1 < d {
+                let (pair, rest) = rows.split_at_mut(2 * i + 3);
+                let (first, second) = pair.split_at_mut(i + 1);
+                let (wy0, wy1) = (w[m] * y[i], w[m] * y[i + 1]);
+                for ((a0, a1), &yk) in first.iter_mut().zip(&mut *second).zip(&y[..=i]) {
+                    *a0 += wy0 * yk;
+                    *a1 += wy1 * yk;
+                }
+                second[i + 1] += wy1 * y[i + 1];
+                rows = rest;
+                i += 2;
+            }
+            if i < d {
                 let wy = w[m] * y[i];
-                let acc = &mut rank_mu[row..row + i + 1];
-                for (a, &yk) in acc.iter_mut().zip(&y[..=i]) {
+                for (a, &yk) in rows.iter_mut().zip(y) {
                     *a += wy * yk;
                 }
-                row += i + 1;
             }
         }
         let mut row = 0;
-        for i in 0..d {
-            for k in 0..=i {
-                let v = keep * self.c[i * d + k]
-                    + c1 * self.p_c[i] * self.p_c[k]
-                    + cmu * rank_mu[row + k];
-                self.c[i * d + k] = v;
-                self.c[k * d + i] = v;
+        for (i, (c_row, &pc_i)) in self.c.chunks_exact_mut(d).zip(&self.p_c).enumerate() {
+            let terms = c_row[..=i]
+                .iter_mut()
+                .zip(&self.p_c)
+                .zip(&rank_mu[row..=row + i]);
+            for ((c, &pc_k), &r) in terms {
+                *c = keep * *c + c1 * pc_i * pc_k + cmu * r;
             }
             row += i + 1;
+        }
+        for i in 0..d {
+            for k in 0..i {
+                self.c[k * d + i] = self.c[i * d + k];
+            }
         }
         // m ← m + σ·y_w: a convex combination of children in the box, up to
         // rounding (and the clip, which only shortens steps).
