@@ -603,6 +603,39 @@ impl Lineages {
         }
     }
 
+    /// Room for a whole generation (2λ children) in each running lineage's
+    /// buffers, and for its update, so that its tells do not grow them (see
+    /// `Rlpf::try_reserve`); a new run still allocates its own.
+    pub(crate) fn try_reserve(&mut self) -> crate::Result<()> {
+        use crate::error::reserve;
+        let (mut work, mut children) = (0, 0);
+        for run in self.live.iter_mut().filter_map(|l| l.run.as_deref_mut()) {
+            let (d, n) = (run.mean.len(), 2 * run.lambda as usize);
+            let told = run.rs.len();
+            let more = n.saturating_sub(told);
+            reserve(&mut run.ys, more * d, "lineage steps")?;
+            reserve(&mut run.rs, more, "lineage rewards")?;
+            reserve(&mut run.norms, more, "lineage steps")?;
+            let h = 2 * flat_generations(d, run.lambda) as usize;
+            let more = h.saturating_sub(run.history.len());
+            let memory = |_| crate::Error::Memory {
+                what: "lineage rewards",
+                elements: more,
+            };
+            run.history.try_reserve(more).map_err(memory)?;
+            // An ask's z and x, the update's sums (2d + d(d + 1)/2), its factors (2d²).
+            work = work.max(2 * d * (d + 1));
+            children = children.max(n);
+        }
+        let scratch = &mut self.scratch;
+        let more = work.saturating_sub(scratch.work.len());
+        reserve(&mut scratch.work, more, "lineage update")?;
+        let more = children.saturating_sub(scratch.order.len());
+        reserve(&mut scratch.order, more, "lineage update")?;
+        let more = children.saturating_sub(scratch.w.len());
+        reserve(&mut scratch.w, more, "lineage update")
+    }
+
     /// Remembers an open ask, forgetting the oldest beyond [`MAX_PENDING`].
     fn open(&mut self, entry: Open) {
         if self.pending.len() == MAX_PENDING {
@@ -1614,6 +1647,32 @@ mod tests {
                 assert_eq!(run, fresh, "d = {d}, λ = {lambda}");
             }
         }
+    }
+
+    #[test]
+    fn a_reserved_run_does_not_grow_its_buffers() {
+        let b = Bounds::new(&[(-1.0, 1.0); 3]).unwrap();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+        let sphere = |x: &[Real]| -x.iter().map(|v| v * v).sum::<Real>();
+        let mut ls = Lineages::default();
+        ls.told(&[0.5, 0.5, 0.5], sphere(&[0.5, 0.5, 0.5]), &b);
+        run(&mut ls, &mut rng, &b, sphere, 1, 40);
+        // A clone has no room beyond its buffers' lengths.
+        let mut ls = ls.clone();
+        ls.try_reserve().unwrap();
+        let places = |ls: &Lineages| {
+            let run = ls.live[ls.best.unwrap()].run.as_deref().unwrap();
+            let s = &ls.scratch;
+            let rows = (run.ys.as_ptr(), run.rs.as_ptr(), run.norms.as_ptr());
+            (rows, s.work.as_ptr(), s.order.as_ptr(), s.w.as_ptr())
+        };
+        let (before, id) = (places(&ls), ls.live[ls.best.unwrap()].id);
+        let generation = |ls: &Lineages| ls.live[ls.best.unwrap()].run.as_ref().unwrap().generation;
+        let g = generation(&ls);
+        run(&mut ls, &mut rng, &b, sphere, 1, 30);
+        assert_eq!(ls.live[ls.best.unwrap()].id, id, "the same run");
+        assert!(generation(&ls) >= g + 3, "through several updates");
+        assert_eq!(places(&ls), before);
     }
 
     #[test]

@@ -94,12 +94,16 @@ impl Rlpf {
     /// Room for `additional` more tells, as `Vec::try_reserve`: the particle
     /// set, the CDF and each particle's state grow to hold them, and the
     /// niche table as if each opened a cell, so that those tells neither
-    /// reallocate nor rehash it. A loop that knows its budget can reserve it
+    /// reallocate nor rehash it; each running lineage's buffers grow to hold
+    /// a whole generation. A loop that knows its budget can reserve it
     /// once. Only capacities change, and the table's layout: no ask or tell
     /// computes anything different (the checkpoint's bytes may differ). An
     /// allocation that fails is an error that changes nothing.
     pub fn try_reserve(&mut self, additional: usize) -> Result<()> {
         self.reserve(additional)?;
+        if let Some(lineages) = &mut self.lineages {
+            lineages.try_reserve()?;
+        }
         match &mut self.sharing {
             Some(sharing) => sharing.try_reserve(additional),
             None => Ok(()),
