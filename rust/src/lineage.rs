@@ -607,15 +607,16 @@ impl Lineages {
     /// buffers, and for its update, so that its tells do not grow them (see
     /// `Rlpf::try_reserve`); a new run still allocates its own.
     pub(crate) fn try_reserve(&mut self) -> crate::Result<()> {
-        use crate::error::reserve;
+        // Room for `total` elements in all (`try_reserve` counts beyond the length).
+        fn room<T>(v: &mut Vec<T>, total: usize, what: &'static str) -> crate::Result<()> {
+            crate::error::reserve(v, total.saturating_sub(v.len()), what)
+        }
         let (mut work, mut children) = (0, 0);
         for run in self.live.iter_mut().filter_map(|l| l.run.as_deref_mut()) {
             let (d, n) = (run.mean.len(), 2 * run.lambda as usize);
-            let told = run.rs.len();
-            let more = n.saturating_sub(told);
-            reserve(&mut run.ys, more * d, "lineage steps")?;
-            reserve(&mut run.rs, more, "lineage rewards")?;
-            reserve(&mut run.norms, more, "lineage steps")?;
+            room(&mut run.ys, n * d, "lineage steps")?;
+            room(&mut run.rs, n, "lineage rewards")?;
+            room(&mut run.norms, n, "lineage steps")?;
             let h = 2 * flat_generations(d, run.lambda) as usize;
             let more = h.saturating_sub(run.history.len());
             let memory = |_| crate::Error::Memory {
@@ -628,12 +629,9 @@ impl Lineages {
             children = children.max(n);
         }
         let scratch = &mut self.scratch;
-        let more = work.saturating_sub(scratch.work.len());
-        reserve(&mut scratch.work, more, "lineage update")?;
-        let more = children.saturating_sub(scratch.order.len());
-        reserve(&mut scratch.order, more, "lineage update")?;
-        let more = children.saturating_sub(scratch.w.len());
-        reserve(&mut scratch.w, more, "lineage update")
+        room(&mut scratch.work, work, "lineage update")?;
+        room(&mut scratch.order, children, "lineage update")?;
+        room(&mut scratch.w, children, "lineage update")
     }
 
     /// Remembers an open ask, forgetting the oldest beyond [`MAX_PENDING`].
