@@ -149,14 +149,18 @@
 //! A child is matched to its lineage through the θ it was asked with, as in
 //! [`crate::local_scale`].
 //!
-//! Cost: O(d²) per ask and tell (A·z, A⁻¹·y; up to [`RESAMPLES`] A·z for a
-//! child drawn outside the box) and O(μd² + d³) per generation
+//! Cost: O(d²) per ask (A·z; up to [`RESAMPLES`] A·z for a child drawn
+//! outside the box) and O(d) per tell: a child's step has the length of its
+//! z in C's metric, kept from its ask, so only a child clipped into the box
+//! or told after its generation ended has it solved for through A (O(d²)).
+//! O(λd² + d³) per generation
 //! of λ ≥ 4 + ⌊3 ln d⌋ tells (the covariance update and its Cholesky factor;
 //! O(MAX_LIVE + d/λ) for the ceiling's test against the other tips);
 //! O(MAX_LIVE) when a tip changes (the ranking). Memory: O(d) per lineage
-//! that has not started (and two for its probe), 3d² + (λ + 3)d + λ words for one that has (C, A,
-//! A⁻¹; mean and paths; the generation's steps and rewards), and five words
-//! per open ask, plus d for one whose sample was reflected.
+//! that has not started (and two for its probe), 2d² + (λ + 3)d + 2λ words
+//! for one that has (C and A; mean and paths; the generation's steps, their
+//! lengths and rewards), and seven words per open ask, plus d for one whose
+//! sample was reflected.
 
 use crate::real::{self, Real};
 use alloc::boxed::Box;
@@ -326,23 +330,21 @@ pub(crate) struct Run {
     sigma: Real,
     lambda: u32,
     large: bool,
-    // C, row-major d×d; its lower Cholesky factor A and A⁻¹ are derived
-    // from it (recomputed on restore, not stored).
+    // C, row-major d×d; its lower Cholesky factor A is derived from it
+    // (recomputed on restore, not stored).
     c: Vec<Real>,
     #[cfg_attr(feature = "serde", serde(skip))]
     a: Vec<Real>,
-    #[cfg_attr(feature = "serde", serde(skip))]
-    a_inv: Vec<Real>,
     p_sigma: Vec<Real>,
     p_c: Vec<Real>,
     // The steps (d each) and rewards of the children told this generation,
     // and its children asked but not told yet.
     ys: Vec<Real>,
     rs: Vec<Real>,
-    // Each step's squared length in C's metric, ‖A⁻¹y‖², measured when it
-    // is told for its clip and read again by the negative weights (derived
-    // from A⁻¹, like it: recomputed on restore).
-    #[cfg_attr(feature = "serde", serde(skip))]
+    // Each step's squared length in C's metric, ‖A⁻¹y‖², known when it is
+    // told (for its clip) and read again by the negative weights: ‖z‖² for
+    // a step to the sample m + σ·A·z drawn, which is A⁻¹y to rounding, so
+    // stored, not recomputed.
     norms: Vec<Real>,
     open: u64,
     generation: u64,
@@ -398,6 +400,9 @@ pub(crate) struct Open {
     // The sample m + σ·A·z before it was reflected into the box, if it was:
     // the point the update measures the child's step to (see the module).
     sample: Option<Box<[Real]>>,
+    // ‖z‖², the step's squared length in C's metric, if the step is measured
+    // to that sample (θ inside the box, or the sample kept).
+    z2: Option<Real>,
 }
 
 // The scratch buffers are not state.
@@ -560,6 +565,9 @@ impl Lineages {
                 break;
             }
         }
+        // The sample stands as drawn unless some coordinate of it cannot be
+        // folded to θ, or is clipped, and θ stands for it.
+        let mut drawn = inside || boundary != Boundary::Clip;
         if inside {
             // θ is the sample itself: nothing to fold, no sample to keep.
             out.copy_from_slice(&work[d..]);
@@ -581,6 +589,7 @@ impl Lineages {
                     // Not a point that folds to θ (not finite, or a box too
                     // narrow or too wide to reflect in): the θ asked stands for it.
                     *sample = *o;
+                    drawn = false;
                 }
             }
         }
@@ -592,6 +601,7 @@ impl Lineages {
             // measured from the θ asked, as it stands for its sample above).
             sample: (!inside && boundary != Boundary::Clip && work[d..] != out[..])
                 .then(|| work[d..].into()),
+            z2: drawn.then(|| work[..d].iter().map(|v| v * v).sum()),
         };
         self.open(entry);
         match self.live[pick].run.as_mut() {
@@ -624,8 +634,8 @@ impl Lineages {
                 elements: more,
             };
             run.history.try_reserve(more).map_err(memory)?;
-            // An ask's z and x, the update's sums (2d + d(d + 1)/2), its factors (2d²).
-            work = work.max(2 * d * (d + 1));
+            // An ask's z and x, the update's sums (2d + d(d + 1)/2), its factor (d²).
+            work = work.max(2 * d + d * (d + 1) / 2).max(d * d);
             children = children.max(n);
         }
         let scratch = &mut self.scratch;
@@ -688,6 +698,7 @@ impl Lineages {
             id: self.live[f].id,
             generation: PROBE,
             sample: None,
+            z2: None,
         };
         self.open(entry);
         true
@@ -764,8 +775,7 @@ impl Lineages {
             lambda,
             large: large && !first,
             c: eye.clone(),
-            a: eye.clone(),
-            a_inv: eye,
+            a: eye,
             p_sigma: alloc::vec![0.0; d],
             p_c: alloc::vec![0.0; d],
             ys: Vec::new(),
@@ -797,8 +807,9 @@ impl Lineages {
             .as_ref()
             .and_then(|o| self.close(o.id, o.generation))
             .filter(|&j| self.live[j].run.is_some());
+        let drawn = open.as_ref().and_then(|o| Some((o.generation, o.z2?)));
         match child {
-            Some(j) => self.update(j, sample.unwrap_or(theta), theta, r, bounds),
+            Some(j) => self.update(j, sample.unwrap_or(theta), theta, r, bounds, drawn),
             None => self.found(theta, r),
         }
     }
@@ -853,8 +864,17 @@ impl Lineages {
 
     /// A child of the started lineage `j` told: the tip, the generation and,
     /// once λ children are in, the update and the retirement tests.
-    /// `sample` is the point θ was reflected from, or θ.
-    fn update(&mut self, j: usize, sample: &[Real], theta: &[Real], r: Real, bounds: &Bounds) {
+    /// `sample` is the point θ was reflected from, or θ; `drawn`, the
+    /// generation it was drawn in and its ‖z‖² if it is m + σ·A·z.
+    fn update(
+        &mut self,
+        j: usize,
+        sample: &[Real],
+        theta: &[Real],
+        r: Real,
+        bounds: &Bounds,
+        drawn: Option<(u64, Real)>,
+    ) {
         let d = theta.len();
         let lin = &mut self.live[j];
         let better = r > lin.reward;
@@ -879,14 +899,20 @@ impl Lineages {
                 }
             }));
         let y = &mut run.ys[start..];
-        let mut n2 = lower_norm2(&run.a_inv, y);
+        // A step to a sample of this generation's mean and A has ‖A⁻¹y‖² =
+        // ‖z‖² (to rounding); any other is solved for.
+        let work = &mut self.scratch.work;
+        let mut n2 = match drawn {
+            Some((g, z2)) if g == run.generation => z2,
+            _ => metric_norm2(&run.a, y, work),
+        };
         let length = real::sqrt(n2);
         let cap = step_cap(d);
         if length > cap {
             y.iter_mut().for_each(|v| *v *= cap / length);
             // Measured again, not cap²: the length of the step as clipped,
-            // which the negative weights read (and `rederive` recomputes).
-            n2 = lower_norm2(&run.a_inv, y);
+            // which the negative weights read.
+            n2 = metric_norm2(&run.a, y, work);
         }
         run.norms.push(n2);
         run.rs.push(r);
@@ -1017,7 +1043,8 @@ impl Lineages {
 
     /// Recomputes what a checkpoint does not store: each run's Cholesky
     /// factor. False if some C has none, or if a step of its generation is
-    /// more than twice as long in that metric as the cap it was clipped to
+    /// more than twice as long in that metric as the cap it was clipped to,
+    /// or its stored length is, or less than half as long as the step
     /// (a damaged checkpoint: C changes only as the steps clear; found by
     /// fuzzing, a forged step far beyond the cap overflowed the paths). Twice,
     /// not exactly: after a factorisation that failed, C is reset to A·Aᵀ,
@@ -1032,16 +1059,19 @@ impl Lineages {
             .all(|run| {
                 let d = run.mean.len();
                 run.a.resize(d * d, 0.0);
-                run.a_inv.resize(d * d, 0.0);
-                let cap = 2.0 * step_cap(d);
-                if !cholesky(&run.c, &mut run.a, &mut run.a_inv) {
+                if !cholesky(&run.c, &mut run.a) {
                     return false;
                 }
-                run.norms.clear();
-                let a_inv = &run.a_inv;
-                run.norms
-                    .extend(run.ys.chunks_exact(d).map(|y| lower_norm2(a_inv, y)));
-                run.norms.iter().all(|&n2| n2 <= cap * cap)
+                // Each step's length measured again: at most twice the cap,
+                // and its stored length at least half of it, so that no
+                // negative weight (w·d/‖A⁻¹y‖²) outgrows a real one by more
+                // than 4×.
+                let cap2 = 4.0 * step_cap(d) * step_cap(d);
+                let mut work = Vec::new();
+                run.ys.chunks_exact(d).zip(&run.norms).all(|(y, &n2)| {
+                    let m2 = metric_norm2(&run.a, y, &mut work);
+                    m2 <= cap2 && n2 <= cap2 && 4.0 * n2 >= m2
+                })
             })
     }
 
@@ -1080,6 +1110,8 @@ impl Lineages {
                             && finite(x)
                             && key(&Self::folded(x, bounds)) == p.key
                     })
+                    // A squared length; a probe is no sample.
+                    && p.z2.is_none_or(|z2| p.generation != PROBE && z2 >= 0.0 && z2.is_finite())
                     && (p.generation != PROBE
                         || self.live.iter().filter(|l| l.id == p.id).all(|l| {
                             l.run.is_none() && matches!(l.probe, Probe::Pending(..))
@@ -1149,6 +1181,7 @@ impl Lineages {
                             && run.p_c.len() == d
                             && run.open <= self.pending.len() as u64
                             && run.ys.len() == run.rs.len() * d
+                            && run.norms.len() == run.rs.len()
                             && finite(&run.c)
                             && finite(&run.p_sigma)
                             && finite(&run.p_c)
@@ -1272,8 +1305,8 @@ impl Weights {
 /// neither allocates.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Scratch {
-    // An ask's z and x; the update's y_w, A⁻¹·y_w and rank-λ sums, then the
-    // new factors.
+    // An ask's z and x; a clipped child's A⁻¹·y; the update's y_w, A⁻¹·y_w
+    // and rank-λ sums, then the new factor.
     work: Vec<Real>,
     order: Vec<usize>,
     weights: Weights,
@@ -1305,7 +1338,7 @@ impl Run {
         } = scratch;
         order.clear();
         order.extend(0..lambda);
-        order.sort_by(|&a, &b| self.rs[b].total_cmp(&self.rs[a]).then(a.cmp(&b)));
+        order.sort_unstable_by(|&a, &b| self.rs[b].total_cmp(&self.rs[a]).then(a.cmp(&b)));
         if (weights.lambda, weights.d) != (lambda, d) {
             *weights = Weights::new(lambda, d);
         }
@@ -1333,7 +1366,7 @@ impl Run {
             }
         }
         let (yw, white) = work.split_at_mut(d);
-        lower_mul(&self.a_inv, yw, white);
+        lower_solve(&self.a, yw, white);
         let gs = real::sqrt(cs * (2.0 - cs) * mueff);
         for j in 0..d {
             self.p_sigma[j] = (1.0 - cs) * self.p_sigma[j] + gs * white[j];
@@ -1418,11 +1451,9 @@ impl Run {
         // A factor of the new C; if rounding left it without one, the old
         // shape stays (C is reset to A·Aᵀ).
         // (In the work buffer, so a generation allocates no d×d matrix.)
-        work.resize(2 * d * d, 0.0);
-        let (a, a_inv) = work.split_at_mut(d * d);
-        if cholesky(&self.c, a, a_inv) {
-            self.a.copy_from_slice(a);
-            self.a_inv.copy_from_slice(a_inv);
+        work.resize(d * d, 0.0);
+        if cholesky(&self.c, work) {
+            self.a.copy_from_slice(work);
         } else {
             for i in 0..d {
                 for k in 0..d {
@@ -1494,13 +1525,11 @@ impl Run {
     }
 }
 
-/// The rows of the lower-triangular matrix `m` (row-major, d×d with d the
-/// length of `v`) times `v`, each passed to `f` with its index in order:
-/// the d(d + 1)/2 products of A·z and A⁻¹·y. Two rows at a time: a pair
+/// `m·v` into `out`, for the lower-triangular `m` (row-major, d×d with d
+/// the length of `v`): A·z, d(d + 1)/2 products. Two rows at a time: a pair
 /// shares its loads of `v` and its loop, and each row's sum adds its terms
 /// in order from −0, as `sum` does.
-#[inline(always)]
-fn lower_rows(m: &[Real], v: &[Real], mut f: impl FnMut(usize, Real)) {
+fn lower_mul(m: &[Real], v: &[Real], out: &mut [Real]) {
     let d = v.len();
     for (i, rows) in m.chunks_exact(2 * d).enumerate() {
         let i = 2 * i;
@@ -1511,31 +1540,36 @@ fn lower_rows(m: &[Real], v: &[Real], mut f: impl FnMut(usize, Real)) {
             s1 += b * x;
         }
         s1 += second[i + 1] * v[i + 1];
-        f(i, s0);
-        f(i + 1, s1);
+        out[i] = s0;
+        out[i + 1] = s1;
     }
     if d % 2 == 1 {
         let row = &m[(d - 1) * d..];
-        f(d - 1, row.iter().zip(v).map(|(a, b)| a * b).sum());
+        out[d - 1] = row.iter().zip(v).map(|(a, b)| a * b).sum();
     }
 }
 
-/// `m·v` into `out`, for the lower-triangular `m` ([`lower_rows`]).
-fn lower_mul(m: &[Real], v: &[Real], out: &mut [Real]) {
-    lower_rows(m, v, |i, r| out[i] = r);
+/// A⁻¹·v into `out`, for the lower-triangular A (row-major d×d): forward
+/// substitution, d(d − 1)/2 products and d divisions.
+fn lower_solve(a: &[Real], v: &[Real], out: &mut [Real]) {
+    let d = v.len();
+    for (i, row) in a.chunks_exact(d).enumerate() {
+        let s: Real = row[..i].iter().zip(&out[..i]).map(|(x, u)| x * u).sum();
+        out[i] = (v[i] - s) / row[i];
+    }
 }
 
-/// ‖m·v‖² for the lower-triangular `m`: a step's squared length in C's
-/// metric when `m` is A⁻¹.
-fn lower_norm2(m: &[Real], v: &[Real]) -> Real {
-    let mut n2: Real = -0.0;
-    lower_rows(m, v, |_, r| n2 += r * r);
-    n2
+/// ‖A⁻¹·y‖², a step's squared length in C's metric (`work` holds A⁻¹·y).
+fn metric_norm2(a: &[Real], y: &[Real], work: &mut Vec<Real>) -> Real {
+    work.clear();
+    work.resize(y.len(), 0.0);
+    lower_solve(a, y, work);
+    work.iter().map(|u| u * u).sum()
 }
 
-/// The lower Cholesky factor A of the symmetric C (C = AAᵀ) and A⁻¹, both
-/// row-major d×d; false if C is not positive definite to rounding.
-fn cholesky(c: &[Real], a: &mut [Real], a_inv: &mut [Real]) -> bool {
+/// The lower Cholesky factor A of the symmetric C (C = AAᵀ), row-major
+/// d×d, into `a`; false if C is not positive definite to rounding.
+fn cholesky(c: &[Real], a: &mut [Real]) -> bool {
     let d = real::sqrt(c.len() as Real) as usize;
     a.iter_mut().for_each(|v| *v = 0.0);
     // Column by column: the entries below a pivot depend only on earlier
@@ -1553,20 +1587,7 @@ fn cholesky(c: &[Real], a: &mut [Real], a_inv: &mut [Real]) -> bool {
             a[i * d + k] = s / a[k * d + k];
         }
     }
-    // A⁻¹, lower triangular, a row at a time (a row needs only the rows above
-    // it, so its divisions overlap too).
-    a_inv.iter_mut().for_each(|v| *v = 0.0);
-    for (i, a_row) in a.chunks_exact(d).enumerate() {
-        let (above, row) = a_inv.split_at_mut(i * d);
-        for col in 0..i {
-            let s: Real = (col..i).map(|m| a_row[m] * above[m * d + col]).sum();
-            // 0 − s, not −s: a sum of 0 stays +0, as (e − s) gave it.
-            row[col] = (0.0 - s) / a_row[i];
-        }
-        // The diagonal, 1 − (an empty sum, −0), is exactly 1/a_ii.
-        row[i] = 1.0 / a_row[i];
-    }
-    a_inv.iter().all(|v| v.is_finite())
+    a.iter().all(|v| v.is_finite())
 }
 
 #[cfg(test)]
@@ -1635,7 +1656,7 @@ mod tests {
             for _ in 0..4 {
                 for _ in 0..lambda {
                     run.ys.extend((0..d).map(|_| rng.random::<Real>() - 0.5));
-                    let n2 = lower_norm2(&run.a_inv, &run.ys[run.ys.len() - d..]);
+                    let n2 = metric_norm2(&run.a, &run.ys[run.ys.len() - d..], &mut Vec::new());
                     run.norms.push(n2);
                     run.rs.push(rng.random());
                 }
@@ -1644,6 +1665,55 @@ mod tests {
                 run.generation(&mut shared, 0.5, &b(d));
                 assert_eq!(run, fresh, "d = {d}, λ = {lambda}");
             }
+        }
+    }
+
+    #[test]
+    fn a_childs_length_in_c_metric_is_its_draw_or_solved_for() {
+        // Each child's stored ‖A⁻¹y‖² equals its step measured again through
+        // A: ‖z‖² for one drawn in the generation it joins (inside the box,
+        // or reflected into it), solved for one clipped or told after its
+        // generation ended. Every round holds one child back and tells it a
+        // round later, so late children join each generation.
+        let b = Bounds::new(&[(-1.0, 1.0); 4]).unwrap();
+        let f = |x: &[Real]| -x.iter().map(|v| (v - 0.95) * (v - 0.95)).sum::<Real>();
+        for boundary in [Boundary::Reflect, Boundary::Clip] {
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+            let mut ls = Lineages::default();
+            ls.told(&[0.5; 4], f(&[0.5; 4]), &b);
+            let generation = |ls: &Lineages| {
+                ls.best.and_then(|j| {
+                    ls.live[j]
+                        .run
+                        .as_ref()
+                        .map(|r| (ls.live[j].id, r.generation))
+                })
+            };
+            let (mut held, mut checked, mut late) = (None::<([Real; 4], _)>, 0, 0);
+            for _ in 0..200 {
+                let mut xs = [[0.0; 4]; 3];
+                let mut asked = None;
+                for (i, x) in xs.iter_mut().enumerate() {
+                    ls.ask(&mut rng, x, &b, boundary, 3 - i as u64);
+                    asked = asked.or(generation(&ls));
+                }
+                if let Some((x, asked)) = held.take() {
+                    late += usize::from(generation(&ls) != Some(asked));
+                    ls.told(&x, f(&x), &b);
+                }
+                held = asked.map(|g| (xs[0], g));
+                for x in &xs[1..] {
+                    ls.told(x, f(x), &b);
+                }
+                for run in ls.live.iter().filter_map(|l| l.run.as_ref()) {
+                    for (y, &n2) in run.ys.chunks_exact(4).zip(&run.norms) {
+                        let m2 = metric_norm2(&run.a, y, &mut Vec::new());
+                        assert!((n2 - m2).abs() <= tol(1e-9) * m2, "{n2} {m2}");
+                        checked += 1;
+                    }
+                }
+            }
+            assert!(checked > 500 && late > 20, "{checked} {late}");
         }
     }
 
@@ -1674,7 +1744,7 @@ mod tests {
     }
 
     #[test]
-    fn cholesky_factors_and_inverts() {
+    fn cholesky_factors_and_a_solve_inverts() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
         let d = 6;
         // C = MMᵀ + I for a random M: symmetric positive definite.
@@ -1685,23 +1755,32 @@ mod tests {
                 (0..d).map(|j| m[i * d + j] * m[k * d + j]).sum::<Real>() + Real::from(i == k)
             })
             .collect();
-        let (mut a, mut a_inv) = (alloc::vec![0.0; d * d], alloc::vec![0.0; d * d]);
-        assert!(cholesky(&c, &mut a, &mut a_inv));
+        let mut a = alloc::vec![0.0; d * d];
+        assert!(cholesky(&c, &mut a));
         for i in 0..d {
             for k in 0..d {
                 let aat: Real = (0..d).map(|j| a[i * d + j] * a[k * d + j]).sum();
-                let inv: Real = (0..d).map(|j| a[i * d + j] * a_inv[j * d + k]).sum();
                 assert!((aat - c[i * d + k]).abs() < tol(1e-12), "{i} {k}");
-                assert!((inv - Real::from(i == k)).abs() < tol(1e-12), "{i} {k}");
                 if k > i {
-                    assert_eq!((a[i * d + k], a_inv[i * d + k]), (0.0, 0.0));
+                    assert_eq!(a[i * d + k], 0.0);
                 }
             }
         }
+        // A·(A⁻¹·v) = v, and ‖A⁻¹·v‖² = vᵀC⁻¹v: for v = A·u, ‖u‖².
+        let v: Vec<Real> = (0..d).map(|_| rng.sample(StandardNormal)).collect();
+        let (mut u, mut back) = (alloc::vec![0.0; d], alloc::vec![0.0; d]);
+        lower_solve(&a, &v, &mut u);
+        lower_mul(&a, &u, &mut back);
+        for (x, y) in back.iter().zip(&v) {
+            assert!((x - y).abs() < tol(1e-12), "{x} {y}");
+        }
+        let n2 = metric_norm2(&a, &v, &mut Vec::new());
+        let want: Real = u.iter().map(|x| x * x).sum();
+        assert!((n2 - want).abs() < tol(1e-12) * want, "{n2} {want}");
         // Not positive definite: refused.
         let mut bad = c.clone();
         bad[0] = -1.0;
-        assert!(!cholesky(&bad, &mut a, &mut a_inv));
+        assert!(!cholesky(&bad, &mut a));
     }
 
     #[test]
@@ -2015,7 +2094,7 @@ mod tests {
             assert!(copy.rederive() && copy == ls, "trial {i}");
             for run in ls.live.iter().filter_map(|l| l.run.as_ref()) {
                 for y in run.ys.chunks_exact(3) {
-                    longest = longest.max(real::sqrt(lower_norm2(&run.a_inv, y)));
+                    longest = longest.max(real::sqrt(metric_norm2(&run.a, y, &mut Vec::new())));
                 }
             }
         }
@@ -2032,9 +2111,24 @@ mod tests {
         }
         let mut forged = ls.clone();
         let run = forged.live[j].run.as_mut().unwrap();
-        let scale = 2.01 * step_cap(3) / real::sqrt(lower_norm2(&run.a_inv, &run.ys[..3]));
+        let scale =
+            2.01 * step_cap(3) / real::sqrt(metric_norm2(&run.a, &run.ys[..3], &mut Vec::new()));
         run.ys[..3].iter_mut().for_each(|v| *v *= scale);
         assert!(!forged.rederive());
+        // A stored length far below the step's own, which would make its
+        // negative weight (w·d/‖A⁻¹y‖²) a thousand times a real one: refused,
+        // as is a negative or NaN one; a length within the margin stands.
+        for (factor, ok) in [
+            (1e-3, false),
+            (-1.0, false),
+            (Real::NAN, false),
+            (0.5, true),
+        ] {
+            let mut forged = ls.clone();
+            let run = forged.live[j].run.as_mut().unwrap();
+            run.norms[0] *= factor;
+            assert_eq!(forged.rederive(), ok, "{factor}");
+        }
     }
 
     #[test]
@@ -2286,7 +2380,19 @@ mod tests {
             id,
             generation: 0,
             sample: None,
+            z2: None,
         });
+        assert!(!forged.is_consistent(&b, u64::MAX));
+        // A child's squared length that is none (negative or NaN), and a
+        // generation's lengths that are not one per child told.
+        assert!(ls.pending.back().unwrap().z2.is_some());
+        for z2 in [-1.0, Real::NAN, Real::INFINITY] {
+            let mut forged = ls.clone();
+            forged.pending.back_mut().unwrap().z2 = Some(z2);
+            assert!(!forged.is_consistent(&b, u64::MAX), "{z2}");
+        }
+        let mut forged = ls.clone();
+        forged.live[running].run.as_mut().unwrap().norms.push(1.0);
         assert!(!forged.is_consistent(&b, u64::MAX));
         // Two live lineages with one id (found by fuzzing: the children of one
         // were credited to the other, and a later checkpoint was refused).
