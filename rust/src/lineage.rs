@@ -1397,30 +1397,21 @@ impl Run {
         let (yw, rank_mu) = work.split_at_mut(2 * d);
         let yw = &yw[..d];
         rank_mu.fill(-0.0);
-        for (m, &s) in order.iter().enumerate() {
-            let y = &self.ys[s * d..(s + 1) * d];
-            // Two rows at a time (i and i + 1, i + 1 and i + 2 entries, in
-            // a row of the packed triangle), sharing their loads of y.
-            let mut rows = &mut rank_mu[..];
-            let mut i = 0;
-            while i + 1 < d {
-                let (pair, rest) = rows.split_at_mut(2 * i + 3);
-                let (first, second) = pair.split_at_mut(i + 1);
-                let (wy0, wy1) = (w[m] * y[i], w[m] * y[i + 1]);
-                for ((a0, a1), &yk) in first.iter_mut().zip(&mut *second).zip(&y[..=i]) {
-                    *a0 += wy0 * yk;
-                    *a1 += wy1 * yk;
-                }
-                second[i + 1] += wy1 * y[i + 1];
-                rows = rest;
-                i += 2;
-            }
-            if i < d {
-                let wy = w[m] * y[i];
-                for (a, &yk) in rows.iter_mut().zip(y) {
-                    *a += wy * yk;
-                }
-            }
+        let child = |m: usize| (w[m], &self.ys[order[m] * d..(order[m] + 1) * d]);
+        let mut m = 0;
+        while m + 3 < lambda {
+            add_outer(
+                rank_mu,
+                [child(m), child(m + 1), child(m + 2), child(m + 3)],
+            );
+            m += 4;
+        }
+        if m + 1 < lambda {
+            add_outer(rank_mu, [child(m), child(m + 1)]);
+            m += 2;
+        }
+        if m < lambda {
+            add_outer(rank_mu, [child(m)]);
         }
         let mut row = 0;
         for (i, (c_row, &pc_i)) in self.c.chunks_exact_mut(d).zip(&self.p_c).enumerate() {
@@ -1522,6 +1513,43 @@ impl Run {
             || flat
             || diag_max > MAX_COND * pivot_min
             || self.stalled >= 120 + (30 * d as u64).div_ceil(u64::from(self.lambda))
+    }
+}
+
+/// Adds w·y·yᵀ of each of the K children (w, y), one after the other, to
+/// the packed lower triangle `packed`: two rows at a time (i and i + 1,
+/// i + 1 and i + 2 entries), sharing their loads of y, and K children a
+/// pass, sharing the loads and stores of the sums. Each entry adds its
+/// terms child by child, as one child a pass does.
+#[inline(always)]
+fn add_outer<const K: usize>(packed: &mut [Real], kids: [(Real, &[Real]); K]) {
+    let d = kids[0].1.len();
+    let mut rows = packed;
+    let mut i = 0;
+    while i + 1 < d {
+        let (pair, rest) = rows.split_at_mut(2 * i + 3);
+        let (first, second) = pair.split_at_mut(i + 1);
+        let wy: [(Real, Real); K] =
+            core::array::from_fn(|c| (kids[c].0 * kids[c].1[i], kids[c].0 * kids[c].1[i + 1]));
+        for (k, (a0, a1)) in first.iter_mut().zip(&mut *second).enumerate() {
+            for c in 0..K {
+                *a0 += wy[c].0 * kids[c].1[k];
+                *a1 += wy[c].1 * kids[c].1[k];
+            }
+        }
+        for c in 0..K {
+            second[i + 1] += wy[c].1 * kids[c].1[i + 1];
+        }
+        rows = rest;
+        i += 2;
+    }
+    if i < d {
+        let wy: [Real; K] = core::array::from_fn(|c| kids[c].0 * kids[c].1[i]);
+        for (k, a) in rows.iter_mut().enumerate() {
+            for c in 0..K {
+                *a += wy[c] * kids[c].1[k];
+            }
+        }
     }
 }
 
