@@ -546,14 +546,11 @@ impl Lineages {
         // x = m + σ·A·z (in work[d..], z in work[..d]), drawn again while it
         // leaves the box, at most RESAMPLES times in all (see the module).
         let mut inside = false;
+        work.clear();
+        work.resize(2 * d, 0.0);
         for _ in 0..RESAMPLES {
-            work.clear();
-            for _ in 0..d {
-                let v: Real = rng.sample(StandardNormal);
-                work.push(v);
-            }
-            work.extend(core::iter::repeat_n(0.0, d));
             let (z, xs) = work.split_at_mut(d);
+            z.iter_mut().for_each(|v| *v = rng.sample(StandardNormal));
             lower_mul(&run.a, z, xs);
             inside = true;
             let boxed = bounds.low().iter().zip(bounds.high());
@@ -1359,10 +1356,10 @@ impl Run {
         // y_w, the weighted mean step; the mean moves by σ·y_w.
         work.clear();
         work.resize(2 * d, 0.0);
-        for (i, &k) in order.iter().take(mu).enumerate() {
+        for (&wi, &k) in w.iter().zip(order.iter()).take(mu) {
             let y = &self.ys[k * d..(k + 1) * d];
             for (acc, &v) in work[..d].iter_mut().zip(y) {
-                *acc += w[i] * v;
+                *acc += wi * v;
             }
         }
         let (yw, white) = work.split_at_mut(d);
@@ -1414,20 +1411,20 @@ impl Run {
             add_outer(rank_mu, [child(m)]);
         }
         let mut row = 0;
-        for (i, (c_row, &pc_i)) in self.c.chunks_exact_mut(d).zip(&self.p_c).enumerate() {
-            let terms = c_row[..=i]
+        for (i, &pc_i) in self.p_c.iter().enumerate() {
+            // Row i's lower entries, each mirrored into column i above.
+            let (above, rest) = self.c.split_at_mut(i * d);
+            let terms = rest[..=i]
                 .iter_mut()
                 .zip(&self.p_c)
                 .zip(&rank_mu[row..=row + i]);
-            for ((c, &pc_k), &r) in terms {
+            for (k, ((c, &pc_k), &r)) in terms.enumerate() {
                 *c = keep * *c + c1 * pc_i * pc_k + cmu * r;
+                if k < i {
+                    above[k * d + i] = *c;
+                }
             }
             row += i + 1;
-        }
-        for i in 0..d {
-            for k in 0..i {
-                self.c[k * d + i] = self.c[i * d + k];
-            }
         }
         // m ← m + σ·y_w: a convex combination of children in the box, up to
         // rounding (and the clip, which only shortens steps).
@@ -1600,6 +1597,7 @@ fn metric_norm2(a: &[Real], y: &[Real], work: &mut Vec<Real>) -> Real {
 fn cholesky(c: &[Real], a: &mut [Real]) -> bool {
     let d = real::sqrt(c.len() as Real) as usize;
     a.iter_mut().for_each(|v| *v = 0.0);
+    let mut finite = true;
     // Column by column: the entries below a pivot depend only on earlier
     // columns, so their divisions overlap (a row at a time, each waits on the
     // one before). Every entry is the same sum in the same order either way.
@@ -1613,9 +1611,11 @@ fn cholesky(c: &[Real], a: &mut [Real]) -> bool {
             let (row_k, row_i) = (&a[k * d..k * d + k], &a[i * d..i * d + k]);
             let s: Real = c[i * d + k] - row_i.iter().zip(row_k).map(|(x, y)| x * y).sum::<Real>();
             a[i * d + k] = s / a[k * d + k];
+            finite &= a[i * d + k].is_finite();
         }
     }
-    a.iter().all(|v| v.is_finite())
+    // The entries above the diagonal are 0 and the pivots were checked.
+    finite
 }
 
 #[cfg(test)]
