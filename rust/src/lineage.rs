@@ -799,15 +799,13 @@ impl Lineages {
             }
             return;
         }
-        let sample = open.as_ref().and_then(|o| o.sample.as_deref());
         let child = open
             .as_ref()
             .and_then(|o| self.close(o.id, o.generation))
             .filter(|&j| self.live[j].run.is_some());
-        let drawn = open.as_ref().and_then(|o| Some((o.generation, o.z2?)));
-        match child {
-            Some(j) => self.update(j, sample.unwrap_or(theta), theta, r, bounds, drawn),
-            None => self.found(theta, r),
+        match (child, &open) {
+            (Some(j), Some(ask)) => self.update(j, ask, theta, r, bounds),
+            _ => self.found(theta, r),
         }
     }
 
@@ -861,17 +859,9 @@ impl Lineages {
 
     /// A child of the started lineage `j` told: the tip, the generation and,
     /// once λ children are in, the update and the retirement tests.
-    /// `sample` is the point θ was reflected from, or θ; `drawn`, the
-    /// generation it was drawn in and its ‖z‖² if it is m + σ·A·z.
-    fn update(
-        &mut self,
-        j: usize,
-        sample: &[Real],
-        theta: &[Real],
-        r: Real,
-        bounds: &Bounds,
-        drawn: Option<(u64, Real)>,
-    ) {
+    /// `ask` is its open ask: the step is measured to its sample, if it
+    /// kept one (the point θ was reflected from), or to θ.
+    fn update(&mut self, j: usize, ask: &Open, theta: &[Real], r: Real, bounds: &Bounds) {
         let d = theta.len();
         let lin = &mut self.live[j];
         let better = r > lin.reward;
@@ -886,6 +876,7 @@ impl Lineages {
         let start = run.ys.len();
         // A step below what σ·width resolves (a box of subnormal width) is none.
         let widths = bounds.high().iter().zip(bounds.low()).map(|(h, l)| h - l);
+        let sample = ask.sample.as_deref().unwrap_or(theta);
         run.ys
             .extend(sample.iter().zip(&run.mean).zip(widths).map(|((x, m), w)| {
                 let y = (x - m) / (run.sigma * w);
@@ -899,8 +890,8 @@ impl Lineages {
         // A step to a sample of this generation's mean and A has ‖A⁻¹y‖² =
         // ‖z‖² (to rounding); any other is solved for.
         let work = &mut self.scratch.work;
-        let mut n2 = match drawn {
-            Some((g, z2)) if g == run.generation => z2,
+        let mut n2 = match ask.z2 {
+            Some(z2) if ask.generation == run.generation => z2,
             _ => metric_norm2(&run.a, y, work),
         };
         let length = real::sqrt(n2);
