@@ -1506,12 +1506,14 @@ impl Run {
 
 /// Adds w·y·yᵀ of each of the K children (w, y), one after the other, to
 /// the packed lower triangle `packed`: two rows at a time (i and i + 1,
-/// i + 1 and i + 2 entries), sharing their loads of y, and K children a
-/// pass, sharing the loads and stores of the sums. Each entry adds its
-/// terms child by child, as one child a pass does.
+/// i + 1 and i + 2 entries) and two entries of each a step, held in locals
+/// while the K children add to them, so that the pair of rows shares its
+/// loads of y and the sums are loaded and stored once a pass. Each entry
+/// adds its terms child by child, as one child a pass does.
 #[inline(always)]
 fn add_outer<const K: usize>(packed: &mut [Real], kids: [(Real, &[Real]); K]) {
     let d = kids[0].1.len();
+    let kids = kids.map(|(w, y)| (w, &y[..d]));
     let mut rows = packed;
     let mut i = 0;
     while i + 1 < d {
@@ -1519,21 +1521,37 @@ fn add_outer<const K: usize>(packed: &mut [Real], kids: [(Real, &[Real]); K]) {
         let (first, second) = pair.split_at_mut(i + 1);
         let wy: [(Real, Real); K] =
             core::array::from_fn(|c| (kids[c].0 * kids[c].1[i], kids[c].0 * kids[c].1[i + 1]));
-        for (k, (a0, a1)) in first.iter_mut().zip(&mut *second).enumerate() {
+        // Entries k and k + 1 of both rows (k < i, i even), then entry i of
+        // both and the diagonal entry i + 1 of the second.
+        let pairs = first[..i]
+            .chunks_exact_mut(2)
+            .zip(second[..i].chunks_exact_mut(2))
+            .enumerate();
+        for (k, (a0, a1)) in pairs {
+            let mut s = [a0[0], a0[1], a1[0], a1[1]];
             for c in 0..K {
-                *a0 += wy[c].0 * kids[c].1[k];
-                *a1 += wy[c].1 * kids[c].1[k];
+                let (y0, y1) = (kids[c].1[2 * k], kids[c].1[2 * k + 1]);
+                s[0] += wy[c].0 * y0;
+                s[1] += wy[c].0 * y1;
+                s[2] += wy[c].1 * y0;
+                s[3] += wy[c].1 * y1;
             }
+            a0.copy_from_slice(&s[..2]);
+            a1.copy_from_slice(&s[2..]);
         }
+        let mut s = [first[i], second[i], second[i + 1]];
         for c in 0..K {
-            second[i + 1] += wy[c].1 * kids[c].1[i + 1];
+            s[0] += wy[c].0 * kids[c].1[i];
+            s[1] += wy[c].1 * kids[c].1[i];
+            s[2] += wy[c].1 * kids[c].1[i + 1];
         }
+        (first[i], second[i], second[i + 1]) = (s[0], s[1], s[2]);
         rows = rest;
         i += 2;
     }
     if i < d {
         let wy: [Real; K] = core::array::from_fn(|c| kids[c].0 * kids[c].1[i]);
-        for (k, a) in rows.iter_mut().enumerate() {
+        for (k, a) in rows[..=i].iter_mut().enumerate() {
             for c in 0..K {
                 *a += wy[c] * kids[c].1[k];
             }
