@@ -1821,6 +1821,42 @@ mod tests {
     }
 
     #[test]
+    fn the_rank_lambda_sums_add_child_by_child_in_every_grouping() {
+        // Each packed entry (i, k), k ≤ i, is −0 plus (w·y_i)·y_k of each
+        // child in order, to the bit, however the children are grouped into
+        // passes and for odd and even d (the last row alone).
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+        for d in 1..=7 {
+            let kids: Vec<(Real, Vec<Real>)> = (0..7)
+                .map(|_| {
+                    let y = (0..d).map(|_| rng.sample(StandardNormal)).collect();
+                    (rng.sample(StandardNormal), y)
+                })
+                .collect();
+            let mut want = alloc::vec![-0.0; d * (d + 1) / 2];
+            for (w, y) in &kids {
+                let mut e = 0;
+                for i in 0..d {
+                    for k in 0..=i {
+                        want[e] += (w * y[i]) * y[k];
+                        e += 1;
+                    }
+                }
+            }
+            let kid = |c: usize| (kids[c].0, kids[c].1.as_slice());
+            let mut got = alloc::vec![-0.0; want.len()];
+            add_outer(&mut got, [kid(0), kid(1), kid(2), kid(3)]);
+            add_outer(&mut got, [kid(4), kid(5)]);
+            add_outer(&mut got, [kid(6)]);
+            let mut one = alloc::vec![-0.0; want.len()];
+            (0..7).for_each(|c| add_outer(&mut one, [kid(c)]));
+            let bits = |v: &[Real]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&got), bits(&want), "d = {d}");
+            assert_eq!(bits(&one), bits(&want), "d = {d}");
+        }
+    }
+
+    #[test]
     fn a_lineage_reaches_the_optimum_of_an_ill_conditioned_ellipsoid() {
         // Maximise −Σ 10^(6i/(d−1)) x_i², rotated by mixing the coordinates,
         // from one corner: C learns the shape (σ·√C_ii spans ~10³ between
