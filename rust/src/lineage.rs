@@ -1506,13 +1506,15 @@ impl Run {
 
 /// Adds w·y·yᵀ of each of the K children (w, y), one after the other, to
 /// the packed lower triangle `packed`: two rows at a time (i and i + 1,
-/// i + 1 and i + 2 entries) and two entries of each a step, held in locals
-/// while the K children add to them, so that the pair of rows shares its
-/// loads of y and the sums are loaded and stored once a pass. Each entry
+/// i + 1 and i + 2 entries), and two entries of each row per step, held in
+/// locals while the K children add to them. The pair of rows shares its
+/// loads of y, and the sums are loaded and stored once a pass. Each entry
 /// adds its terms child by child, as one child a pass does.
 #[inline(always)]
 fn add_outer<const K: usize>(packed: &mut [Real], kids: [(Real, &[Real]); K]) {
     let d = kids[0].1.len();
+    // Every y cut to length d: each index below is under d, so the compiler
+    // can prove it in bounds once rather than check it per product.
     let kids = kids.map(|(w, y)| (w, &y[..d]));
     let mut rows = packed;
     let mut i = 0;
