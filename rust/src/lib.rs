@@ -73,7 +73,7 @@ pub use bounds::Bounds;
 pub use cdf::Cdf;
 pub use error::{Error, IoKind, Result};
 pub use history::HistoryView;
-pub use lineage::Search;
+pub use lineage::{Covariance, Search};
 pub use local_scale::NoiseScale;
 pub use modes::{MinReward, Mode};
 pub use noise::{Boundary, Noise, NoiseKind};

@@ -57,7 +57,15 @@
 //!   are told, the mean, the paths, C (rank-one and rank-μ) and σ
 //!   (cumulative step-size adaptation) are updated and C is refactored
 //!   (Cholesky, C = AAᵀ). Non-elitist: a lucky noisy draw is one of λ ranks,
-//!   not a tip the search cannot leave.
+//!   not a tip the search cannot leave. With [`Covariance::Diagonal`] C is
+//!   diagonal (sep-CMA-ES), its variances learned (d + 2)/3 times as fast,
+//!   and A their square roots: every step above is O(d). On bbob at 1000·d
+//!   (15 instances) it reaches 0.632 of the separable functions' targets at
+//!   d = 20 against the full C's 0.621, but 0.207 of the ill-conditioned
+//!   ones' against 0.844, whose axes are rotated; on Pendulum-v1's MLP (d =
+//!   41, 1000 trials, about 66 generations) its runs reach the swing-up in 9
+//!   of 10 seeds against 6 (`benches/results/bbob/covariance`,
+//!   `benches/results/gym_bench.md`). So C is full by default.
 //! - **Restarts** (BIPOP, Hansen 2009, "Benchmarking a BI-population CMA-ES
 //!   on the BBOB-2009 function testbed"). A lineage retires when its step
 //!   has collapsed (σ times the longest axis of C below [`TOL_X`] of the
@@ -156,11 +164,12 @@
 //! O(λd² + d³) per generation
 //! of λ ≥ 4 + ⌊3 ln d⌋ tells (the covariance update and its Cholesky factor;
 //! O(MAX_LIVE + d/λ) for the ceiling's test against the other tips);
-//! O(MAX_LIVE) when a tip changes (the ranking). Memory: O(d) per lineage
+//! O(MAX_LIVE) when a tip changes (the ranking). With a diagonal C, O(d) per
+//! ask and tell and O(λd) per generation. Memory: O(d) per lineage
 //! that has not started (and two for its probe), 2d² + (λ + 3)d + 2λ words
 //! for one that has (C and A; mean and paths; the generation's steps, their
-//! lengths and rewards), and seven words per open ask, plus d for one whose
-//! sample was reflected.
+//! lengths and rewards; (λ + 5)d + 2λ with a diagonal C), and seven words
+//! per open ask, plus d for one whose sample was reflected.
 
 use crate::real::{self, Real};
 use alloc::boxed::Box;
@@ -186,6 +195,24 @@ pub enum Search {
     /// benchmarks).
     #[default]
     Lineages,
+}
+
+/// The shape of each lineage's search distribution, C.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum Covariance {
+    /// A full C, every correlation between coordinates learned: 2d² words
+    /// per run, O(d²) per ask and O(λd² + d³) per generation (the default).
+    #[default]
+    Full,
+    /// A diagonal C (sep-CMA-ES: Ros & Hansen 2008, "A simple modification
+    /// in CMA-ES achieving linear time and space complexity"): one variance
+    /// per coordinate, learned (d + 2)/3 times as fast (c1 and cμ both
+    /// scaled, cμ capped at 1 − c1): C and A take 2d words instead of 2d²,
+    /// an ask is O(d) and a generation O(λd). For large d, or a budget of
+    /// few generations: it cannot turn to a valley across the axes, but it
+    /// learns the scales along them in fewer generations.
+    Diagonal,
 }
 
 /// The most live lineages at once.
@@ -330,8 +357,11 @@ pub(crate) struct Run {
     sigma: Real,
     lambda: u32,
     large: bool,
-    // C, row-major d×d; its lower Cholesky factor A is derived from it
-    // (recomputed on restore, not stored).
+    // Whether C is diagonal ([`Covariance::Diagonal`]).
+    diagonal: bool,
+    // C, row-major d×d (its d variances, if diagonal); its lower Cholesky
+    // factor A (the d standard deviations) is derived from it (recomputed on
+    // restore, not stored).
     c: Vec<Real>,
     #[cfg_attr(feature = "serde", serde(skip))]
     a: Vec<Real>,
@@ -360,6 +390,8 @@ pub(crate) struct Run {
 #[derive(Debug, Clone, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct Lineages {
+    // The shape of C of each run this starts.
+    covariance: Covariance,
     live: Vec<Lineage>,
     // The index into `live` of the best tip.
     best: Option<usize>,
@@ -408,7 +440,8 @@ pub(crate) struct Open {
 // The scratch buffers are not state.
 impl PartialEq for Lineages {
     fn eq(&self, o: &Self) -> bool {
-        self.live == o.live
+        self.covariance == o.covariance
+            && self.live == o.live
             && self.best == o.best
             && self.next_id == o.next_id
             && self.pending == o.pending
@@ -424,6 +457,21 @@ impl PartialEq for Lineages {
 }
 
 impl Lineages {
+    /// No lineage yet; each run will have a C of this shape.
+    pub(crate) fn new(covariance: Covariance) -> Self {
+        Lineages {
+            covariance,
+            ..Lineages::default()
+        }
+    }
+
+    /// The shape of C of each run (checked against the configuration on
+    /// restore).
+    #[cfg(feature = "serde")]
+    pub(crate) fn covariance(&self) -> Covariance {
+        self.covariance
+    }
+
     /// Lineages founded and retired so far.
     pub(crate) fn counts(&self) -> (u64, u64) {
         (self.founded, self.retired)
@@ -548,10 +596,15 @@ impl Lineages {
         let mut inside = false;
         work.clear();
         work.resize(2 * d, 0.0);
+        let mul = if run.diagonal {
+            diagonal_mul
+        } else {
+            lower_mul
+        };
         for _ in 0..RESAMPLES {
             let (z, xs) = work.split_at_mut(d);
             z.iter_mut().for_each(|v| *v = rng.sample(StandardNormal));
-            lower_mul(&run.a, z, xs);
+            mul(&run.a, z, xs);
             inside = true;
             let boxed = bounds.low().iter().zip(bounds.high());
             for ((x, &m), (&lo, &hi)) in xs.iter_mut().zip(&run.mean).zip(boxed) {
@@ -631,8 +684,13 @@ impl Lineages {
                 elements: more,
             };
             run.history.try_reserve(more).map_err(memory)?;
-            // An ask's z and x, the update's sums (2d + d(d + 1)/2), its factor (d²).
-            work = work.max(2 * d + d * (d + 1) / 2).max(d * d);
+            // An ask's z and x, the update's sums (2d + d(d + 1)/2, or 3d
+            // for a diagonal C), its factor (d², or d).
+            work = work.max(if run.diagonal {
+                3 * d
+            } else {
+                (2 * d + d * (d + 1) / 2).max(d * d)
+            });
             children = children.max(n);
         }
         let scratch = &mut self.scratch;
@@ -762,15 +820,20 @@ impl Lineages {
             (lambda.max(2), SIGMA0 * real::pow(10.0, -2.0 * u))
         };
         self.started += 1;
-        let mut eye = alloc::vec![0.0; d * d];
-        for i in 0..d {
-            eye[i * d + i] = 1.0;
-        }
+        let diagonal = self.covariance == Covariance::Diagonal;
+        let eye = if diagonal {
+            alloc::vec![1.0; d]
+        } else {
+            let mut eye = alloc::vec![0.0; d * d];
+            (0..d).for_each(|i| eye[i * d + i] = 1.0);
+            eye
+        };
         Run {
             mean: tip.to_vec(),
             sigma,
             lambda,
             large: large && !first,
+            diagonal,
             c: eye.clone(),
             a: eye,
             p_sigma: alloc::vec![0.0; d],
@@ -892,7 +955,7 @@ impl Lineages {
         let work = &mut self.scratch.work;
         let mut n2 = match ask.z2 {
             Some(z2) if ask.generation == run.generation => z2,
-            _ => metric_norm2(&run.a, y, work),
+            _ => metric_norm2(&run.a, run.diagonal, y, work),
         };
         let length = real::sqrt(n2);
         let cap = step_cap(d);
@@ -900,7 +963,7 @@ impl Lineages {
             y.iter_mut().for_each(|v| *v *= cap / length);
             // Measured again, not cap²: the length of the step as clipped,
             // which the negative weights read.
-            n2 = metric_norm2(&run.a, y, work);
+            n2 = metric_norm2(&run.a, run.diagonal, y, work);
         }
         run.norms.push(n2);
         run.rs.push(r);
@@ -1046,10 +1109,11 @@ impl Lineages {
             .filter_map(|l| l.run.as_mut())
             .all(|run| {
                 let d = run.mean.len();
-                run.a.resize(d * d, 0.0);
-                if !cholesky(&run.c, &mut run.a) {
+                let mut a = alloc::vec![0.0; run.c.len()];
+                if !run.factor(&mut a) {
                     return false;
                 }
+                run.a = a;
                 // Each step's length measured again: at most twice the cap,
                 // and its stored length at least half of it, so that no
                 // negative weight (w·d/‖A⁻¹y‖²) outgrows a real one by more
@@ -1057,7 +1121,7 @@ impl Lineages {
                 let cap2 = 4.0 * step_cap(d) * step_cap(d);
                 let mut work = Vec::new();
                 run.ys.chunks_exact(d).zip(&run.norms).all(|(y, &n2)| {
-                    let m2 = metric_norm2(&run.a, y, &mut work);
+                    let m2 = metric_norm2(&run.a, run.diagonal, y, &mut work);
                     m2 <= cap2 && n2 <= cap2 && 4.0 * n2 >= m2
                 })
             })
@@ -1163,8 +1227,10 @@ impl Lineages {
                             && run.sigma > 0.0
                             && run.sigma <= MAX_SIGMA
                             && (2..=base << MAX_DOUBLINGS).contains(&run.lambda)
-                            && run.c.len() == d * d
-                            && (0..d).all(|i| (0..i).all(|k| run.c[i * d + k] == run.c[k * d + i]))
+                            && run.diagonal == (self.covariance == Covariance::Diagonal)
+                            && run.c.len() == if run.diagonal { d } else { d * d }
+                            && (run.diagonal
+                                || (0..d).all(|i| (0..i).all(|k| run.c[i * d + k] == run.c[k * d + i])))
                             && run.p_sigma.len() == d
                             && run.p_c.len() == d
                             && run.open <= self.pending.len() as u64
@@ -1227,6 +1293,7 @@ fn flat_generations(d: usize, lambda: u32) -> u64 {
 pub(crate) struct Weights {
     lambda: usize,
     d: usize,
+    diagonal: bool,
     w: Vec<Real>,
     mu: usize,
     mueff: Real,
@@ -1240,7 +1307,11 @@ pub(crate) struct Weights {
 }
 
 impl Weights {
-    fn new(lambda: usize, d: usize) -> Self {
+    /// With `diagonal`, C's learning rates c1 and cμ are those of sep-CMA
+    /// ([`Covariance::Diagonal`]), and the negative weights are scaled by
+    /// them, which keeps every variance positive as it keeps a full C
+    /// positive definite.
+    fn new(lambda: usize, d: usize, diagonal: bool) -> Self {
         let df = d as Real;
         let half = real::log((lambda as Real + 1.0) / 2.0);
         let mut w: Vec<Real> = (0..lambda)
@@ -1254,10 +1325,11 @@ impl Weights {
         let cs = (mueff + 2.0) / (df + mueff + 5.0);
         let ds = 1.0 + 2.0 * real::fmax(0.0, real::sqrt((mueff - 1.0) / (df + 1.0)) - 1.0) + cs;
         let cc = (4.0 + mueff / df) / (df + 4.0 + 2.0 * mueff / df);
-        let c1 = 2.0 / ((df + 1.3) * (df + 1.3) + mueff);
+        let faster = if diagonal { (df + 2.0) / 3.0 } else { 1.0 };
+        let c1 = faster * 2.0 / ((df + 1.3) * (df + 1.3) + mueff);
         let cmu = real::fmin(
             1.0 - c1,
-            2.0 * (mueff - 2.0 + 1.0 / mueff) / ((df + 2.0) * (df + 2.0) + mueff),
+            faster * 2.0 * (mueff - 2.0 + 1.0 / mueff) / ((df + 2.0) * (df + 2.0) + mueff),
         );
         let total = sum(pos);
         pos.iter_mut().for_each(|v| *v /= total);
@@ -1275,6 +1347,7 @@ impl Weights {
         Weights {
             lambda,
             d,
+            diagonal,
             w,
             mu,
             mueff,
@@ -1303,11 +1376,35 @@ pub(crate) struct Scratch {
 }
 
 impl Run {
+    /// Entry i of the diagonal of `m`, C or A.
+    fn diagonal_of(&self, m: &[Real], i: usize) -> Real {
+        // Branch-free: the index of each is i·stride.
+        m[i * (1 + usize::from(!self.diagonal) * self.mean.len())]
+    }
+
     /// The largest standard deviation along an axis, σ·max √C_ii (a
     /// fraction of the width).
     fn step(&self) -> Real {
         let d = self.mean.len();
-        self.sigma * real::sqrt((0..d).map(|i| self.c[i * d + i]).fold(0.0, Real::max))
+        self.sigma
+            * real::sqrt(
+                (0..d)
+                    .map(|i| self.diagonal_of(&self.c, i))
+                    .fold(0.0, Real::max),
+            )
+    }
+
+    /// The factor A of C (C = AAᵀ) into `a`: its Cholesky factor, or the
+    /// standard deviations of a diagonal C; false if C is not positive
+    /// definite to rounding.
+    fn factor(&self, a: &mut [Real]) -> bool {
+        if !self.diagonal {
+            return cholesky(&self.c, a);
+        }
+        for (a, &c) in a.iter_mut().zip(&self.c) {
+            *a = real::sqrt(c);
+        }
+        self.c.iter().all(|&c| c > 0.0 && c.is_finite())
     }
 
     /// The update after a generation of λ told children (Hansen 2016, with
@@ -1327,8 +1424,8 @@ impl Run {
         order.clear();
         order.extend(0..lambda);
         order.sort_unstable_by(|&a, &b| self.rs[b].total_cmp(&self.rs[a]).then(a.cmp(&b)));
-        if (weights.lambda, weights.d) != (lambda, d) {
-            *weights = Weights::new(lambda, d);
+        if (weights.lambda, weights.d, weights.diagonal) != (lambda, d, self.diagonal) {
+            *weights = Weights::new(lambda, d, self.diagonal);
         }
         let Weights {
             mu,
@@ -1354,7 +1451,7 @@ impl Run {
             }
         }
         let (yw, white) = work.split_at_mut(d);
-        lower_solve(&self.a, yw, white);
+        factor_solve(&self.a, self.diagonal, yw, white);
         let gs = real::sqrt(cs * (2.0 - cs) * mueff);
         for j in 0..d {
             self.p_sigma[j] = (1.0 - cs) * self.p_sigma[j] + gs * white[j];
@@ -1377,45 +1474,58 @@ impl Run {
             let n2 = self.norms[k];
             w[i] = if n2 > 0.0 { w[i] * df / n2 } else { 0.0 };
         }
-        // Rank-one and rank-λ; the lower triangle, mirrored. The rank-λ sums
-        // (packed, after y_w) add child by child in rank order, so the inner
-        // loop runs over independent entries; each entry's sum is the same.
-        let packed = d * (d + 1) / 2;
+        // Rank-one and rank-λ; of a full C the lower triangle, mirrored. The
+        // rank-λ sums (packed, after y_w) add child by child in rank order,
+        // so the inner loop runs over independent entries; each entry's sum
+        // is the same.
+        let packed = if self.diagonal { d } else { d * (d + 1) / 2 };
         work.resize(2 * d + packed, 0.0);
         let (yw, rank_mu) = work.split_at_mut(2 * d);
         let yw = &yw[..d];
         rank_mu.fill(-0.0);
         let child = |m: usize| (w[m], &self.ys[order[m] * d..(order[m] + 1) * d]);
-        let mut m = 0;
-        while m + 3 < lambda {
-            add_outer(
-                rank_mu,
-                [child(m), child(m + 1), child(m + 2), child(m + 3)],
-            );
-            m += 4;
-        }
-        if m + 1 < lambda {
-            add_outer(rank_mu, [child(m), child(m + 1)]);
-            m += 2;
-        }
-        if m < lambda {
-            add_outer(rank_mu, [child(m)]);
-        }
-        let mut row = 0;
-        for (i, &pc_i) in self.p_c.iter().enumerate() {
-            // Row i's lower entries, each mirrored into column i above.
-            let (above, rest) = self.c.split_at_mut(i * d);
-            let terms = rest[..=i]
-                .iter_mut()
-                .zip(&self.p_c)
-                .zip(&rank_mu[row..=row + i]);
-            for (k, ((c, &pc_k), &r)) in terms.enumerate() {
-                *c = keep * *c + c1 * pc_i * pc_k + cmu * r;
-                if k < i {
-                    above[k * d + i] = *c;
+        if self.diagonal {
+            for m in 0..lambda {
+                let (wm, y) = child(m);
+                for (r, &v) in rank_mu.iter_mut().zip(y) {
+                    *r += wm * v * v;
                 }
             }
-            row += i + 1;
+            for ((c, &pc), &r) in self.c.iter_mut().zip(&self.p_c).zip(&*rank_mu) {
+                *c = keep * *c + c1 * pc * pc + cmu * r;
+            }
+        } else {
+            let mut m = 0;
+            while m + 3 < lambda {
+                add_outer(
+                    rank_mu,
+                    [child(m), child(m + 1), child(m + 2), child(m + 3)],
+                );
+                m += 4;
+            }
+            if m + 1 < lambda {
+                add_outer(rank_mu, [child(m), child(m + 1)]);
+                m += 2;
+            }
+            if m < lambda {
+                add_outer(rank_mu, [child(m)]);
+            }
+            let mut row = 0;
+            for (i, &pc_i) in self.p_c.iter().enumerate() {
+                // Row i's lower entries, each mirrored into column i above.
+                let (above, rest) = self.c.split_at_mut(i * d);
+                let terms = rest[..=i]
+                    .iter_mut()
+                    .zip(&self.p_c)
+                    .zip(&rank_mu[row..=row + i]);
+                for (k, ((c, &pc_k), &r)) in terms.enumerate() {
+                    *c = keep * *c + c1 * pc_i * pc_k + cmu * r;
+                    if k < i {
+                        above[k * d + i] = *c;
+                    }
+                }
+                row += i + 1;
+            }
         }
         // m ← m + σ·y_w: a convex combination of children in the box, up to
         // rounding (and the clip, which only shortens steps).
@@ -1430,9 +1540,13 @@ impl Run {
         // A factor of the new C; if rounding left it without one, the old
         // shape stays (C is reset to A·Aᵀ).
         // (In the work buffer, so a generation allocates no d×d matrix.)
-        work.resize(d * d, 0.0);
-        if cholesky(&self.c, work) {
+        work.resize(self.c.len(), 0.0);
+        if self.factor(work) {
             self.a.copy_from_slice(work);
+        } else if self.diagonal {
+            for (c, &a) in self.c.iter_mut().zip(&self.a) {
+                *c = a * a;
+            }
         } else {
             for i in 0..d {
                 for k in 0..d {
@@ -1493,9 +1607,11 @@ impl Run {
             let (lo, hi) = range(self.history.iter().copied());
             hi - lo <= TOL_F * real::fabs(tip)
         };
-        let diag_max = (0..d).map(|i| self.c[i * d + i]).fold(0.0, Real::max);
+        let diag_max = (0..d)
+            .map(|i| self.diagonal_of(&self.c, i))
+            .fold(0.0, Real::max);
         let pivot_min = (0..d)
-            .map(|i| self.a[i * d + i] * self.a[i * d + i])
+            .map(|i| self.diagonal_of(&self.a, i) * self.diagonal_of(&self.a, i))
             .fold(Real::INFINITY, Real::min);
         self.step() < TOL_X
             || flat
@@ -1585,6 +1701,29 @@ fn lower_mul(m: &[Real], v: &[Real], out: &mut [Real]) {
     }
 }
 
+/// A·z into `out`, for the diagonal A (its d entries). Not inlined: in the
+/// ask's loop beside [`lower_mul`] it costs the full C's draws 28
+/// instructions each (Callgrind, d = 10), a call costs a diagonal one a few.
+#[inline(never)]
+fn diagonal_mul(a: &[Real], z: &[Real], out: &mut [Real]) {
+    for ((o, &s), &v) in out.iter_mut().zip(a).zip(z) {
+        *o = s * v;
+    }
+}
+
+/// A⁻¹·v into `out`: of the lower-triangular A ([`lower_solve`]), or of the
+/// diagonal one.
+#[inline(always)]
+fn factor_solve(a: &[Real], diagonal: bool, v: &[Real], out: &mut [Real]) {
+    if diagonal {
+        for ((o, &s), &x) in out.iter_mut().zip(a).zip(v) {
+            *o = x / s;
+        }
+    } else {
+        lower_solve(a, v, out);
+    }
+}
+
 /// A⁻¹·v into `out`, for the lower-triangular A (row-major d×d): forward
 /// substitution, d(d − 1)/2 products and d divisions.
 fn lower_solve(a: &[Real], v: &[Real], out: &mut [Real]) {
@@ -1596,10 +1735,10 @@ fn lower_solve(a: &[Real], v: &[Real], out: &mut [Real]) {
 }
 
 /// ‖A⁻¹·y‖², a step's squared length in C's metric (`work` holds A⁻¹·y).
-fn metric_norm2(a: &[Real], y: &[Real], work: &mut Vec<Real>) -> Real {
+fn metric_norm2(a: &[Real], diagonal: bool, y: &[Real], work: &mut Vec<Real>) -> Real {
     work.clear();
     work.resize(y.len(), 0.0);
-    lower_solve(a, y, work);
+    factor_solve(a, diagonal, y, work);
     work.iter().map(|u| u * u).sum()
 }
 
@@ -1695,7 +1834,8 @@ mod tests {
             for _ in 0..4 {
                 for _ in 0..lambda {
                     run.ys.extend((0..d).map(|_| rng.random::<Real>() - 0.5));
-                    let n2 = metric_norm2(&run.a, &run.ys[run.ys.len() - d..], &mut Vec::new());
+                    let n2 =
+                        metric_norm2(&run.a, false, &run.ys[run.ys.len() - d..], &mut Vec::new());
                     run.norms.push(n2);
                     run.rs.push(rng.random());
                 }
@@ -1746,7 +1886,7 @@ mod tests {
                 }
                 for run in ls.live.iter().filter_map(|l| l.run.as_ref()) {
                     for (y, &n2) in run.ys.chunks_exact(4).zip(&run.norms) {
-                        let m2 = metric_norm2(&run.a, y, &mut Vec::new());
+                        let m2 = metric_norm2(&run.a, false, y, &mut Vec::new());
                         assert!((n2 - m2).abs() <= tol(1e-9) * m2, "{n2} {m2}");
                         checked += 1;
                     }
@@ -1813,7 +1953,7 @@ mod tests {
         for (x, y) in back.iter().zip(&v) {
             assert!((x - y).abs() < tol(1e-12), "{x} {y}");
         }
-        let n2 = metric_norm2(&a, &v, &mut Vec::new());
+        let n2 = metric_norm2(&a, false, &v, &mut Vec::new());
         let want: Real = u.iter().map(|x| x * x).sum();
         assert!((n2 - want).abs() < tol(1e-12) * want, "{n2} {want}");
         // Not positive definite: refused.
@@ -1884,6 +2024,76 @@ mod tests {
                 let goal = if cfg!(feature = "f32") { -1e-8 } else { -1e-10 };
                 assert!(best > goal, "batch {batch}, seed {seed}: best {best}");
             }
+        }
+    }
+
+    /// Trials of one lineage from `start` until its best passes `goal` (at
+    /// most `limit`), asked and told in batches of 5.
+    fn trials_to(covariance: Covariance, seed: u64, f: impl Fn(&[Real]) -> Real) -> usize {
+        let (d, goal, limit) = (10, -1e-8, 40_000);
+        let b = Bounds::new(&[(-5.0, 5.0); 10]).unwrap();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        let mut ls = Lineages::new(covariance);
+        let start = [3.0; 10];
+        ls.told(&start, f(&start), &b);
+        let mut xs = alloc::vec![0.0; 5 * d];
+        for n in (5..=limit).step_by(5) {
+            for (i, x) in xs.chunks_exact_mut(d).enumerate() {
+                ls.ask(&mut rng, x, &b, Boundary::Reflect, (5 - i) as u64);
+            }
+            for x in xs.chunks_exact(d) {
+                ls.told(x, f(x), &b);
+            }
+            let run = ls.live.iter().find_map(|l| l.run.as_ref());
+            assert!(run.is_none_or(|r| r.c.len() == if r.diagonal { d } else { d * d }));
+            if xs.chunks_exact(d).any(|x| f(x) > goal) {
+                return n;
+            }
+        }
+        limit
+    }
+
+    #[test]
+    fn a_diagonal_covariance_learns_the_scales_of_a_separable_ellipsoid_faster() {
+        // Maximise −Σ 10^(6i/(d−1)) x_i² at d = 10, whose axes are the
+        // coordinates': a diagonal C learns their scales (d + 2)/3 = 4 times
+        // as fast, and reaches 1e-8 in fewer trials than a full one. On the
+        // same ellipsoid rotated (the coordinates mixed in pairs) it cannot
+        // take the shape, and the full C is faster.
+        let f = |t: &[Real]| {
+            -(0..10)
+                .map(|i| real::pow(10.0, 6.0 * i as Real / 9.0) * t[i] * t[i])
+                .sum::<Real>()
+        };
+        // Valleys along (1, 1) in each pair of coordinates, 10³ times as
+        // narrow across.
+        let rotated = |t: &[Real]| {
+            -(0..5)
+                .map(|k| {
+                    let (a, b) = (t[2 * k], t[2 * k + 1]);
+                    (a + b) * (a + b) + 1e6 * (a - b) * (a - b)
+                })
+                .sum::<Real>()
+        };
+        // (Seeds 0–3, f64: 1965–2200 trials against 4100–4225; rotated, none
+        // of 40,000 against 5365–7055.)
+        for seed in 0..4 {
+            let (diagonal, full) = (
+                trials_to(Covariance::Diagonal, seed, f),
+                trials_to(Covariance::Full, seed, f),
+            );
+            assert!(
+                10 * diagonal < 7 * full,
+                "seed {seed}: {diagonal} against {full}"
+            );
+            let (diagonal, full) = (
+                trials_to(Covariance::Diagonal, seed, rotated),
+                trials_to(Covariance::Full, seed, rotated),
+            );
+            assert!(
+                full < 10_000 && diagonal > 3 * full,
+                "seed {seed}: {diagonal} against {full}"
+            );
         }
     }
 
@@ -2151,6 +2361,43 @@ mod tests {
 
     #[test]
     #[cfg(feature = "serde")]
+    fn a_diagonal_run_restores_and_a_forged_shape_is_refused() {
+        // Every state of a diagonal run rederives its factor (the standard
+        // deviations) exactly and is consistent; a run whose shape is not
+        // its lineages' covariance, a C of the other shape's length, or a
+        // variance that is not positive, is refused.
+        let b = Bounds::new(&[(-5.0, 5.0); 3]).unwrap();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
+        let mut ls = Lineages::new(Covariance::Diagonal);
+        ls.told(&[1.0, 2.0, 3.0], -14.0, &b);
+        let mut x = [0.0; 3];
+        for i in 0..300 {
+            ls.ask(&mut rng, &mut x, &b, Boundary::Reflect, 1);
+            ls.told(&x, -x.iter().map(|v| v * v).sum::<Real>(), &b);
+            let mut copy = ls.clone();
+            assert!(copy.rederive() && copy == ls, "trial {i}");
+            assert!(ls.is_consistent(&b, u64::MAX), "trial {i}");
+        }
+        let j = ls.live.iter().position(|l| l.run.is_some());
+        let j = j.expect("a run");
+        let run = ls.live[j].run.as_ref().unwrap();
+        assert!(run.diagonal && run.c.len() == 3);
+        assert!(run.a.iter().zip(&run.c).all(|(&a, &c)| a == real::sqrt(c)));
+        let mut forged = ls.clone();
+        forged.covariance = Covariance::Full;
+        assert!(!forged.is_consistent(&b, u64::MAX));
+        let mut forged = ls.clone();
+        forged.live[j].run.as_mut().unwrap().c = alloc::vec![1.0; 9];
+        assert!(!forged.is_consistent(&b, u64::MAX));
+        for v in [0.0, -1.0] {
+            let mut forged = ls.clone();
+            forged.live[j].run.as_mut().unwrap().c[1] = v;
+            assert!(!forged.rederive(), "{v}");
+        }
+    }
+
+    #[test]
+    #[cfg(feature = "serde")]
     fn a_step_beyond_its_cap_is_refused_on_restore() {
         // Every state valid calls leave keeps its steps within the cap (the
         // children from the tails of the distribution are clipped to it); a
@@ -2169,7 +2416,8 @@ mod tests {
             assert!(copy.rederive() && copy == ls, "trial {i}");
             for run in ls.live.iter().filter_map(|l| l.run.as_ref()) {
                 for y in run.ys.chunks_exact(3) {
-                    longest = longest.max(real::sqrt(metric_norm2(&run.a, y, &mut Vec::new())));
+                    longest =
+                        longest.max(real::sqrt(metric_norm2(&run.a, false, y, &mut Vec::new())));
                 }
             }
         }
@@ -2186,8 +2434,8 @@ mod tests {
         }
         let mut forged = ls.clone();
         let run = forged.live[j].run.as_mut().unwrap();
-        let scale =
-            2.01 * step_cap(3) / real::sqrt(metric_norm2(&run.a, &run.ys[..3], &mut Vec::new()));
+        let scale = 2.01 * step_cap(3)
+            / real::sqrt(metric_norm2(&run.a, false, &run.ys[..3], &mut Vec::new()));
         run.ys[..3].iter_mut().for_each(|v| *v *= scale);
         assert!(!forged.rederive());
         // A stored length far below the step's own, which would make its

@@ -7,7 +7,10 @@
 // call that changed the state, or a panic inside rlpf itself.
 
 #[allow(unused_imports)]
-use rlpf::{Boundary, Config, Error, NoiseKind, Real, Resampling, Rlpf, Schedule, Transform, Variant};
+use rlpf::{
+    Boundary, Config, Covariance, Error, NoiseKind, Real, Resampling, Rlpf, Schedule, Transform,
+    Variant,
+};
 
 /// Whether to print each step (set `RLPF_FUZZ_TRACE` to debug a failing input).
 fn tracing() -> bool {
@@ -272,6 +275,11 @@ pub fn config(input: &mut Input<'_>) -> Option<Config> {
     }
     if input.bool() {
         cfg = cfg.minimize();
+    }
+    // Last of the options, so that each input of the corpus keeps the ones it
+    // had (its operations start a byte later).
+    if input.bool() {
+        cfg = cfg.covariance(Covariance::Diagonal);
     }
     Some(cfg)
 }

@@ -5,7 +5,7 @@
 //! it: [`DEFAULT_EXPLORE_PER_DIM`], [`DEFAULT_FLOOR`], [`DEFAULT_EPS0_FRACTION`],
 //! [`DEFAULT_DECAY`], [`DEFAULT_LOCAL_DECAY`], [`DEFAULT_BETA`],
 //! [`DEFAULT_RELATIVE_BETA`], [`DEFAULT_POWER`], [`DEFAULT_ESS_THRESHOLD`], [`DEFAULT_SHARING`] and the
-//! `Default` impls of [`Schedule`], [`NoiseKind`], [`NoiseScale`],
+//! `Default` impls of [`Schedule`], [`NoiseKind`], [`NoiseScale`], [`Covariance`],
 //! [`Transform`], [`Boundary`], [`Variant`] and [`Resampling`]. The Python
 //! binding exports the same values and lets the crate decide every default.
 
@@ -14,7 +14,7 @@ use alloc::vec::Vec;
 
 use crate::bounds::Bounds;
 use crate::error::{Error, Result};
-use crate::lineage::Search;
+use crate::lineage::{Covariance, Search};
 use crate::local_scale::NoiseScale;
 use crate::noise::{Boundary, Noise, NoiseKind};
 use crate::resample::Resampling;
@@ -80,6 +80,7 @@ pub struct Config {
     pub(crate) decay: Option<Real>,
     pub(crate) noise_scale: NoiseScale,
     pub(crate) search: Search,
+    pub(crate) covariance: Covariance,
     pub(crate) sharing: bool,
     pub(crate) transform: Transform,
     pub(crate) boundary: Boundary,
@@ -106,6 +107,7 @@ impl Config {
             decay: None,
             noise_scale: NoiseScale::default(),
             search: Search::default(),
+            covariance: Covariance::default(),
             sharing: DEFAULT_SHARING,
             transform: Transform::default(),
             boundary: Boundary::default(),
@@ -174,6 +176,14 @@ impl Config {
     /// ([`crate::lineage`]; default [`Search::default`], the lineages).
     pub fn search(mut self, s: Search) -> Self {
         self.search = s;
+        self
+    }
+
+    /// The shape of each lineage's covariance C, full or diagonal
+    /// ([`Covariance`]; default [`Covariance::default`], full). Only with
+    /// [`Search::Lineages`].
+    pub fn covariance(mut self, c: Covariance) -> Self {
+        self.covariance = c;
         self
     }
 
@@ -298,6 +308,11 @@ impl Config {
         self.search
     }
 
+    /// The shape of each lineage's covariance.
+    pub fn covariance_kind(&self) -> Covariance {
+        self.covariance
+    }
+
     /// Whether each particle carries a local noise scale.
     pub fn has_local_scales(&self) -> bool {
         self.search == Search::Particles && self.noise_scale == NoiseScale::Local
@@ -338,6 +353,12 @@ impl Config {
     pub(crate) fn validate(&self) -> Result<()> {
         self.schedule.validate()?;
         self.transform.validate()?;
+        if self.covariance != Covariance::Full && self.search != Search::Lineages {
+            return Err(Error::Unsupported {
+                what: "a diagonal covariance",
+                needs: "the lineage search",
+            });
+        }
         if let Variant::Sir { ess_threshold, .. } = self.variant {
             if !(ess_threshold > 0.0 && ess_threshold <= 1.0) {
                 return Err(Error::InvalidOption {
@@ -381,6 +402,7 @@ mod tests {
             decay,
             noise_scale,
             search,
+            covariance,
             sharing,
             transform,
             boundary,
@@ -403,6 +425,7 @@ mod tests {
         assert_eq!(decay, None);
         assert_eq!(noise_scale, NoiseScale::Local);
         assert_eq!(search, Search::Lineages);
+        assert_eq!(covariance, Covariance::Full);
         assert_eq!(sharing, DEFAULT_SHARING);
         assert!(DEFAULT_SHARING);
         assert_eq!(
@@ -470,5 +493,8 @@ mod tests {
         };
         assert!(cfg().variant(bad).validate().is_err());
         assert!(cfg().eps0_per_dim(&[0.1, 0.1]).build_noise().is_err());
+        let diagonal = cfg().covariance(Covariance::Diagonal);
+        assert!(diagonal.clone().validate().is_ok());
+        assert!(diagonal.search(Search::Particles).validate().is_err());
     }
 }

@@ -73,10 +73,10 @@ impl Rlpf {
         }
         let lineages = self.config.search_kind() == Search::Lineages;
         if self.lineages.is_some() != lineages
-            || self
-                .lineages
-                .as_ref()
-                .is_some_and(|l| !l.is_consistent(&self.config.bounds, self.told))
+            || self.lineages.as_ref().is_some_and(|l| {
+                l.covariance() != self.config.covariance
+                    || !l.is_consistent(&self.config.bounds, self.told)
+            })
         {
             return bad("lineages do not match the search or the bounds");
         }
