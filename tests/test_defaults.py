@@ -79,6 +79,7 @@ def test_the_readme_table_agrees() -> None:
         "transform": f'`"{d["transform"]}"` with relative β = {d["beta"]:g}',
         "boundary": f'`"{d["boundary"]}"`',
         "search": f'`"{d["search"]}"`',
+        "covariance": f'`"{d["covariance"]}"`',
         "variant": f'`"{d["variant"]}"`',
     }
     assert d["relative_beta"] is True
@@ -114,9 +115,10 @@ def test_the_spelled_out_particle_defaults_are_its_defaults(seed: int) -> None:
     d = rlpf.DEFAULTS
     noise = {name: d[name] for name in ("eps0", "decay", "noise", "noise_scale")}
     implicit = rlpf.RLPF(UNIT2, seed=seed, search="particles")
-    explicit = rlpf.RLPF(
-        UNIT2, seed=seed, **{**explicit_defaults(), **noise, "search": "particles"}
-    )
+    # The lineages' covariance is refused with the particle search.
+    lineages_only = {"covariance"}
+    spelled_out = {k: v for k, v in explicit_defaults().items() if k not in lineages_only}
+    explicit = rlpf.RLPF(UNIT2, seed=seed, **{**spelled_out, **noise, "search": "particles"})
     # The noise options given without a search choose the particle search.
     chosen = rlpf.RLPF(UNIT2, seed=seed, noise=str(d["noise"]))
     for _ in range(300):

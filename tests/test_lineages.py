@@ -4,6 +4,7 @@ Margins hold on every seed tried (0-9); the tests use five."""
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 import numpy as np
@@ -80,6 +81,51 @@ def test_runs_are_reproducible_and_restore_exactly() -> None:
         a.tell(x, ellipsoid(x))
         c.tell(y, ellipsoid(y))
     assert a.to_bytes() == c.to_bytes()
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_a_diagonal_covariance_on_a_separable_ellipsoid(seed: int) -> None:
+    # Its axes are the coordinates': the diagonal C's variances, learned (d + 2)/3 times as fast,
+    # reach 1e-8 in about half the trials of the full C (at d = 10: 1890-2320 against 4080-4470,
+    # a ratio of 0.45-0.56, on seeds 0-9).
+    def trials_to_1e_8(**options: Any) -> int:
+        opt = rlpf.RLPF([[-5.0, 5.0]] * 10, seed=seed, maximize=False, **options)
+        for n in range(1, 1001):
+            x = opt.ask(10)
+            opt.tell(x, ellipsoid(x))
+            if opt.best[1] < 1e-8:
+                return 10 * n
+        return 10_000
+
+    diagonal, full = trials_to_1e_8(covariance="diagonal"), trials_to_1e_8()
+    assert diagonal < 0.7 * full, (diagonal, full)
+
+
+def test_a_diagonal_run_is_reproducible_and_restores_exactly() -> None:
+    a = minimise(ellipsoid, 4, 600, 5, covariance="diagonal")
+    b = minimise(ellipsoid, 4, 600, 5, covariance="diagonal")
+    assert a.to_bytes() == b.to_bytes()
+    assert a.to_bytes() != minimise(ellipsoid, 4, 600, 5).to_bytes()
+    c = rlpf.RLPF.from_bytes(a.to_bytes())
+    for _ in range(50):
+        x, y = a.ask(4), c.ask(4)
+        np.testing.assert_array_equal(x, y)
+        a.tell(x, ellipsoid(x))
+        c.tell(y, ellipsoid(y))
+    assert a.to_bytes() == c.to_bytes()
+
+
+@pytest.mark.parametrize(
+    ("options", "chosen"),
+    [({"search": "particles"}, ""), ({"eps0": 0.1}, " (chosen by eps0)")],
+)
+def test_the_covariance_belongs_to_the_lineages(options: dict[str, Any], chosen: str) -> None:
+    for covariance in ("full", "diagonal"):
+        refused = f"covariance='{covariance}' does nothing with search 'particles'{chosen}"
+        with pytest.raises(ValueError, match=re.escape(refused)):
+            rlpf.RLPF([[0.0, 1.0]], seed=0, covariance=covariance, **options)
+    with pytest.raises(ValueError, match="covariance must be one of 'full', 'diagonal', got 'sep'"):
+        rlpf.RLPF([[0.0, 1.0]], seed=0, covariance="sep")
 
 
 def test_told_points_never_asked_found_lineages() -> None:

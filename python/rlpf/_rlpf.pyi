@@ -67,6 +67,7 @@ class RLPF:
         noise: str = "gaussian",
         noise_scale: str = "local",
         search: str = "lineages",
+        covariance: str = "full",
         sharing: bool = True,
         maximize: bool = True,
     ) -> RLPF: ...

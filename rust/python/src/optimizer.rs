@@ -58,6 +58,11 @@ use crate::options::{Options, ScheduleArg, TransformArg, Wrap};
 ///   g(R) (the paper's). eps0, decay, noise and noise_scale belong to the
 ///   particle search: given without search, they choose "particles"; with
 ///   search="lineages" they are refused.
+/// - covariance="full": the shape of each lineage's covariance C: "full"
+///   learns every correlation (2d² numbers a run, O(d²) an ask); "diagonal"
+///   one variance per coordinate, learned (d + 2)/3 times as fast (sep-CMA-ES,
+///   Ros & Hansen 2008: 4d numbers a run, O(d) an ask), for large d or few
+///   generations. Lineages only: refused with search="particles".
 /// - maximize=True: False minimises costs; rewards and best are then costs.
 ///
 /// An option that does nothing with the others (beta without "exp", power
@@ -155,10 +160,10 @@ impl PyRlpf {
         bounds, *, seed=None, n_explore=None, p_explore=None, eps0=None, decay=None,
         transform=None, beta=None, relative_beta=None, power=None, variant=None, resampling=None,
         capacity=None, ess_threshold=None, boundary=None, noise=None, noise_scale=None, search=None,
-        sharing=None, maximize=None
+        covariance=None, sharing=None, maximize=None
     ))]
     #[pyo3(
-        text_signature = "(bounds, *, seed=None, n_explore=None, p_explore=0.02, eps0=None, decay=None, transform='exp', beta=20.0, relative_beta=True, power=2.0, variant='sis', resampling='systematic', capacity=None, ess_threshold=0.5, boundary='reflect', noise='gaussian', noise_scale='local', search='lineages', sharing=True, maximize=True)"
+        text_signature = "(bounds, *, seed=None, n_explore=None, p_explore=0.02, eps0=None, decay=None, transform='exp', beta=20.0, relative_beta=True, power=2.0, variant='sis', resampling='systematic', capacity=None, ess_threshold=0.5, boundary='reflect', noise='gaussian', noise_scale='local', search='lineages', covariance='full', sharing=True, maximize=True)"
     )]
     #[allow(clippy::too_many_arguments)]
     fn new<'py>(
@@ -180,6 +185,7 @@ impl PyRlpf {
         noise: Option<Wrap<rlpf::NoiseKind>>,
         noise_scale: Option<Wrap<rlpf::NoiseScale>>,
         search: Option<Wrap<rlpf::Search>>,
+        covariance: Option<Wrap<rlpf::Covariance>>,
         sharing: Option<bool>,
         maximize: Option<bool>,
     ) -> PyResult<Self> {
@@ -201,6 +207,7 @@ impl PyRlpf {
             noise,
             noise_scale,
             search,
+            covariance,
             sharing,
             maximize,
         }

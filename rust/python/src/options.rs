@@ -17,7 +17,8 @@ use rlpf::config::{
     DEFAULT_SHARING,
 };
 use rlpf::{
-    Boundary, Config, NoiseKind, NoiseScale, Resampling, Schedule, Search, Transform, Variant,
+    Boundary, Config, Covariance, NoiseKind, NoiseScale, Resampling, Schedule, Search, Transform,
+    Variant,
 };
 
 use crate::conversion::{floats, repr, shape_str};
@@ -102,6 +103,14 @@ impl Named for Search {
     const TABLE: &'static [(&'static str, Self)] = &[
         ("particles", Search::Particles),
         ("lineages", Search::Lineages),
+    ];
+}
+
+impl Named for Covariance {
+    const OPTION: &'static str = "covariance";
+    const TABLE: &'static [(&'static str, Self)] = &[
+        ("full", Covariance::Full),
+        ("diagonal", Covariance::Diagonal),
     ];
 }
 
@@ -254,6 +263,7 @@ pub(crate) struct Options<'py> {
     pub(crate) noise: Option<Wrap<NoiseKind>>,
     pub(crate) noise_scale: Option<Wrap<NoiseScale>>,
     pub(crate) search: Option<Wrap<Search>>,
+    pub(crate) covariance: Option<Wrap<Covariance>>,
     pub(crate) sharing: Option<bool>,
     pub(crate) maximize: Option<bool>,
 }
@@ -288,6 +298,7 @@ impl Options<'_> {
         ]
         .into_iter()
         .find_map(|(name, given)| given.then_some(name));
+        let search_given = self.search.is_some();
         match (self.search, noise) {
             (Some(Wrap(s)), _) => cfg = cfg.search(s),
             (None, Some(_)) => cfg = cfg.search(Search::Particles),
@@ -297,6 +308,19 @@ impl Options<'_> {
             return Err(value_error(format!(
                 "{name} does nothing with search 'lineages', where each lineage adapts its own step size and shape: pass search='particles', or leave search out"
             )));
+        }
+        if let Some(Wrap(c)) = self.covariance {
+            if cfg.search_kind() == Search::Particles {
+                let chosen = match (search_given, noise) {
+                    (false, Some(name)) => format!(" (chosen by {name})"),
+                    _ => String::new(),
+                };
+                return Err(value_error(format!(
+                    "covariance='{}' does nothing with search 'particles'{chosen}, which perturbs particles with isotropic noise: it is the shape of each lineage's CMA-ES (search='lineages')",
+                    c.name().unwrap_or("?")
+                )));
+            }
+            cfg = cfg.covariance(c);
         }
         let d = cfg.bounds().dim();
         cfg = cfg.seed(match &self.seed {
@@ -540,6 +564,7 @@ pub(crate) fn defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     out.set_item("noise", cfg.noise_kind().name())?;
     out.set_item("noise_scale", cfg.noise_scale_kind().name())?;
     out.set_item("search", cfg.search_kind().name())?;
+    out.set_item("covariance", cfg.covariance_kind().name())?;
     out.set_item("sharing", DEFAULT_SHARING)?;
     out.set_item("maximize", cfg.maximizes())?;
     Ok(out)
