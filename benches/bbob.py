@@ -384,6 +384,7 @@ EXTRA_METHODS: dict[str, Callable[[Problem, int, int], None]] = {
     "rlpf-eps0.1": rlpf_with(search="particles", eps0=0.1),
     "rlpf-eps2": rlpf_with(search="particles", eps0=2.0),
     "rlpf-shift": rlpf_with(search="particles", transform="shift"),
+    "rlpf-diagonal": rlpf_with(covariance="diagonal"),
 }
 ALL_METHODS = {**METHODS, **EXTRA_METHODS}
 # Line styles of the standard methods (others cycle through matplotlib's colours).
@@ -406,6 +407,7 @@ LABELS = {
     "cmaes-bipop": "CMA-ES BIPOP (cmaes)",
     "pycma-ipop": "CMA-ES IPOP (pycma)",
     "random": "random search",
+    "rlpf-diagonal": "rlpf covariance='diagonal'",
 }
 
 

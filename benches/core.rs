@@ -8,7 +8,9 @@
 //!   d = 2 and d = 10, with the defaults, the lineage search (IDs `d2/n`,
 //!   `d10/n`), with the particle search (`d2-particles/n`, `d10-particles/n`)
 //!   and with the paper's configuration, the particle search with the global
-//!   noise schedule and no sharing (`d2-paper/n`, `d10-paper/n`);
+//!   noise schedule and no sharing (`d2-paper/n`, `d10-paper/n`); and the
+//!   lineages with a diagonal covariance (`d10-diagonal/n`), beside the
+//!   defaults at d = 100, n = 10^3 (`d100/1000`, `d100-diagonal/1000`);
 //! - `modes/d50`: `modes()` at d = 50 over 2·10^3, 2·10^4 and 2·10^5
 //!   particles of a run on the sphere (the approximate search of high
 //!   dimensions beyond 4096 particles).
@@ -122,15 +124,18 @@ fn cdf_invert(c: &mut Criterion) {
 fn ask_tell(c: &mut Criterion) {
     let mut group = c.benchmark_group("ask_tell");
     group.throughput(Throughput::Elements(1));
-    for (d, kind) in [
-        (2, "defaults"),
-        (2, "particles"),
-        (2, "paper"),
-        (10, "defaults"),
-        (10, "particles"),
-        (10, "paper"),
+    for (d, kind, sizes) in [
+        (2, "defaults", &SIZES[..]),
+        (2, "particles", &SIZES),
+        (2, "paper", &SIZES),
+        (10, "defaults", &SIZES),
+        (10, "particles", &SIZES),
+        (10, "paper", &SIZES),
+        (10, "diagonal", &SIZES),
+        (100, "defaults", &SIZES[..1]),
+        (100, "diagonal", &SIZES[..1]),
     ] {
-        for n in SIZES {
+        for &n in sizes {
             // Built on first use, so a filtered run prepares only what it measures.
             let mut base = None;
             // Every tell adds a particle, and a run of a few seconds at ~100 ns

@@ -26,11 +26,15 @@ Every method gets the same budget of episodes; for each (env, method, seed):
 Methods:
 
 - rlpf: :class:`rlpf.RLPF`, the library defaults except the options listed
-  per environment in ``ENVS`` (the paper's global noise schedule, and a
-  short initial phase for the MLP);
+  per environment in ``ENVS`` (a short initial phase for the MLP);
+- rlpf-diagonal, rlpf-particles, rlpf-paper: the same with
+  ``covariance="diagonal"`` (sep-CMA-ES lineages), with the particle search,
+  and with the paper's configuration (``SEARCH``);
 - cmaes: ``cmaes.CMA`` (default population), mean at the centre of the box,
   σ0 = scale/3, the same bounds; minimises −R; a last partial generation is
   evaluated but not told;
+- cmaes-sep: the same with ``cmaes.SepCMA``, the separable (diagonal) CMA-ES
+  of Ros & Hansen 2008, the peer of rlpf-diagonal;
 - random: θ uniform in the box.
 
 The table of medians over seeds is printed, and written as Markdown and JSON.
@@ -57,7 +61,7 @@ import rlpf.rl
 
 HELD_OUT_SEED = 1_000_000
 HELD_OUT_EPISODES = 10
-METHODS = ("rlpf", "rlpf-particles", "rlpf-paper", "cmaes", "random")
+METHODS = ("rlpf", "rlpf-diagonal", "rlpf-particles", "rlpf-paper", "cmaes", "cmaes-sep", "random")
 
 
 @dataclass(frozen=True)
@@ -72,7 +76,8 @@ class EnvConfig:
     rlpf_options: dict[str, Any] = field(default_factory=dict)
 
 
-# "rlpf" runs the library's defaults (the lineage search); "rlpf-particles" the
+# "rlpf" runs the library's defaults (the lineage search); "rlpf-diagonal" the
+# lineages with a diagonal covariance (sep-CMA-ES); "rlpf-particles" the
 # particle search with its defaults (the library's defaults before the lineages);
 # "rlpf-paper" the paper's algorithm: the global noise schedule
 # ε_n = ε0·λ^(n−L−1) (ε0 = 5% of the width, λ = 0.999) and no sharing.
@@ -80,7 +85,12 @@ class EnvConfig:
 # tanh units, and an initial phase of L = 50 for every rlpf method.
 DEFAULTS: dict[str, Any] = {}
 PAPER = {"noise_scale": "global", "sharing": False}
-SEARCH = {"rlpf": {}, "rlpf-particles": {"search": "particles"}, "rlpf-paper": PAPER}
+SEARCH = {
+    "rlpf": {},
+    "rlpf-diagonal": {"covariance": "diagonal"},
+    "rlpf-particles": {"search": "particles"},
+    "rlpf-paper": PAPER,
+}
 ENVS: dict[str, EnvConfig] = {
     c.env: c
     for c in [
@@ -133,8 +143,9 @@ def run_one(config: EnvConfig, method: str, seed: int) -> dict[str, Any]:
             opt.tell(theta, r)
             opt_time += time.perf_counter() - t
             record(theta, r)
-    elif method == "cmaes":
-        es = cmaes.CMA(mean=bounds.mean(axis=1), sigma=config.scale / 3.0, bounds=bounds, seed=seed)
+    elif method in ("cmaes", "cmaes-sep"):
+        es_class = cmaes.CMA if method == "cmaes" else cmaes.SepCMA
+        es = es_class(mean=bounds.mean(axis=1), sigma=config.scale / 3.0, bounds=bounds, seed=seed)
         while len(returns) < n_trials:
             solutions = []
             for _ in range(es.population_size):

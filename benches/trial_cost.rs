@@ -7,7 +7,7 @@
 //! ```text
 //! cargo build --release --example trial_cost
 //! valgrind --tool=callgrind --toggle-collect='*workload*trials*' \
-//!     target/release/examples/trial_cost [defaults|particles|paper] [n] [d]
+//!     target/release/examples/trial_cost [defaults|diagonal|particles|paper] [n] [d]
 //! ```
 //!
 //! and divide the instructions collected by the 2·n trials it prints.

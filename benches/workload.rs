@@ -3,7 +3,7 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
-use rlpf::{Config, Real, Rlpf, Search};
+use rlpf::{Config, Covariance, Real, Rlpf, Search};
 
 pub fn sphere(theta: &[Real]) -> Real {
     -theta.iter().map(|x| x * x).sum::<Real>()
@@ -11,14 +11,17 @@ pub fn sphere(theta: &[Real]) -> Real {
 
 /// An optimiser on [-5, 5]^d holding exactly n particles: n − 64 uniform
 /// random θ told in one batch, then 64 ordinary ask/tell trials. `kind`: the
-/// defaults (the lineage search), the particle search, or the paper's
-/// configuration (`Config::paper`).
+/// defaults (the lineage search), the lineages with a diagonal covariance,
+/// the particle search, or the paper's configuration (`Config::paper`).
 pub fn prepared(d: usize, n: usize, kind: &str) -> Rlpf {
     const WARM: usize = 64;
     let bounds = vec![(-5.0, 5.0); d];
     let cfg = match kind {
         "paper" => Config::paper(&bounds).unwrap(),
         "particles" => Config::new(&bounds).unwrap().search(Search::Particles),
+        "diagonal" => Config::new(&bounds)
+            .unwrap()
+            .covariance(Covariance::Diagonal),
         _ => Config::new(&bounds).unwrap(),
     }
     .seed(4);
