@@ -87,7 +87,7 @@ def test_runs_are_reproducible_and_restore_exactly() -> None:
 def test_a_diagonal_covariance_on_a_separable_ellipsoid(seed: int) -> None:
     # Its axes are the coordinates': the diagonal C's variances, learned (d + 2)/3 times as fast,
     # reach 1e-8 in about half the trials of the full C (at d = 10: 1890-2320 against 4080-4470,
-    # a ratio of 0.45-0.56, on seeds 0-9).
+    # a ratio of 0.45-0.56, on seeds 0-9; the margin asks for less than 0.7).
     def trials_to_1e_8(**options: Any) -> int:
         opt = rlpf.RLPF([[-5.0, 5.0]] * 10, seed=seed, maximize=False, **options)
         for n in range(1, 1001):
@@ -105,7 +105,10 @@ def test_a_diagonal_run_is_reproducible_and_restores_exactly() -> None:
     a = minimise(ellipsoid, 4, 600, 5, covariance="diagonal")
     b = minimise(ellipsoid, 4, 600, 5, covariance="diagonal")
     assert a.to_bytes() == b.to_bytes()
-    assert a.to_bytes() != minimise(ellipsoid, 4, 600, 5).to_bytes()
+    # The same calls with the full C ask other points once its first run updates C.
+    full = minimise(ellipsoid, 4, 600, 5)
+    assert a.thetas.shape == full.thetas.shape
+    assert not np.array_equal(a.thetas, full.thetas)
     c = rlpf.RLPF.from_bytes(a.to_bytes())
     for _ in range(50):
         x, y = a.ask(4), c.ask(4)

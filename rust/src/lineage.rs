@@ -63,7 +63,7 @@
 //!   (15 instances) it reaches 0.632 of the separable functions' targets at
 //!   d = 20 against the full C's 0.621, but 0.207 of the ill-conditioned
 //!   ones' against 0.844, whose axes are rotated; on Pendulum-v1's MLP (d =
-//!   41, 1000 trials, about 66 generations) its runs reach the swing-up in 9
+//!   41, 1000 trials, about 60 generations) its runs reach the swing-up in 9
 //!   of 10 seeds against 6 (`benches/results/bbob/covariance`,
 //!   `benches/results/gym_bench.md`). So C is full by default.
 //! - **Restarts** (BIPOP, Hansen 2009, "Benchmarking a BI-population CMA-ES
@@ -2045,7 +2045,10 @@ mod tests {
                 ls.told(x, f(x), &b);
             }
             let run = ls.live.iter().find_map(|l| l.run.as_ref());
-            assert!(run.is_none_or(|r| r.c.len() == if r.diagonal { d } else { d * d }));
+            let diagonal = covariance == Covariance::Diagonal;
+            assert!(run.is_none_or(
+                |r| r.diagonal == diagonal && r.c.len() == if diagonal { d } else { d * d }
+            ));
             if xs.chunks_exact(d).any(|x| f(x) > goal) {
                 return n;
             }
@@ -2057,9 +2060,10 @@ mod tests {
     fn a_diagonal_covariance_learns_the_scales_of_a_separable_ellipsoid_faster() {
         // Maximise −Σ 10^(6i/(d−1)) x_i² at d = 10, whose axes are the
         // coordinates': a diagonal C learns their scales (d + 2)/3 = 4 times
-        // as fast, and reaches 1e-8 in fewer trials than a full one. On the
-        // same ellipsoid rotated (the coordinates mixed in pairs) it cannot
-        // take the shape, and the full C is faster.
+        // as fast, and reaches 1e-8 in fewer trials than a full one. On an
+        // ellipsoid whose axes are turned (valleys along the diagonals of
+        // pairs of coordinates) it cannot take the shape, and the full C is
+        // faster.
         let f = |t: &[Real]| {
             -(0..10)
                 .map(|i| real::pow(10.0, 6.0 * i as Real / 9.0) * t[i] * t[i])
@@ -2075,8 +2079,8 @@ mod tests {
                 })
                 .sum::<Real>()
         };
-        // (Seeds 0–3, f64: 1965–2200 trials against 4100–4225; rotated, none
-        // of 40,000 against 5365–7055.)
+        // (Seeds 0–3, f64: 1965–2200 trials against 4100–4225; turned, none
+        // of 40,000 against 5365–7055. The f32 build passes the same margins.)
         for seed in 0..4 {
             let (diagonal, full) = (
                 trials_to(Covariance::Diagonal, seed, f),

@@ -276,9 +276,10 @@ pub fn config(input: &mut Input<'_>) -> Option<Config> {
     if input.bool() {
         cfg = cfg.minimize();
     }
-    // Last of the options, so that each input of the corpus keeps the ones it
-    // had (its operations start a byte later).
-    if input.bool() {
+    // From a bit of the seed rather than a byte of its own, so that every
+    // input of the corpus keeps its options and its operations; half of them
+    // now run diagonal lineages.
+    if cfg.seed_value() & 1 == 1 {
         cfg = cfg.covariance(Covariance::Diagonal);
     }
     Some(cfg)

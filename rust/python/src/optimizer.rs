@@ -61,8 +61,9 @@ use crate::options::{Options, ScheduleArg, TransformArg, Wrap};
 /// - covariance="full": the shape of each lineage's covariance C: "full"
 ///   learns every correlation (2d² numbers a run, O(d²) an ask); "diagonal"
 ///   one variance per coordinate, learned (d + 2)/3 times as fast (sep-CMA-ES,
-///   Ros & Hansen 2008: 4d numbers a run, O(d) an ask), for large d or few
-///   generations. Lineages only: refused with search="particles".
+///   Ros & Hansen 2008: C and its factor 2d numbers a run, O(d) an ask), for
+///   large d or few generations. Lineages only: refused with
+///   search="particles".
 /// - maximize=True: False minimises costs; rewards and best are then costs.
 ///
 /// An option that does nothing with the others (beta without "exp", power

@@ -316,7 +316,7 @@ impl Options<'_> {
                     _ => String::new(),
                 };
                 return Err(value_error(format!(
-                    "covariance='{}' does nothing with search 'particles'{chosen}, which perturbs particles with isotropic noise: it is the shape of each lineage's CMA-ES (search='lineages')",
+                    "covariance='{}' does nothing with search 'particles'{chosen}, which perturbs particles with a noise of its own (eps0, noise_scale): it is the shape of each lineage's CMA-ES (search='lineages')",
                     c.name().unwrap_or("?")
                 )));
             }

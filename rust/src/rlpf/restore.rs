@@ -78,7 +78,7 @@ impl Rlpf {
                     || !l.is_consistent(&self.config.bounds, self.told)
             })
         {
-            return bad("lineages do not match the search or the bounds");
+            return bad("lineages do not match the search, the covariance or the bounds");
         }
         if self.sharing.is_some() != self.config.shares()
             || self
