@@ -596,6 +596,9 @@ impl Lineages {
         let mut inside = false;
         work.clear();
         work.resize(2 * d, 0.0);
+        // The product picked once, before the redraws: a test of the shape
+        // inside them cost the full C's asks 25–57 instructions (Callgrind,
+        // d = 10), a call through the pointer none.
         let mul = if run.diagonal {
             diagonal_mul
         } else {
@@ -1701,10 +1704,7 @@ fn lower_mul(m: &[Real], v: &[Real], out: &mut [Real]) {
     }
 }
 
-/// A·z into `out`, for the diagonal A (its d entries). Not inlined: in the
-/// ask's loop beside [`lower_mul`] it costs the full C's draws 28
-/// instructions each (Callgrind, d = 10), a call costs a diagonal one a few.
-#[inline(never)]
+/// A·z into `out`, for the diagonal A (its d entries).
 fn diagonal_mul(a: &[Real], z: &[Real], out: &mut [Real]) {
     for ((o, &s), &v) in out.iter_mut().zip(a).zip(z) {
         *o = s * v;
