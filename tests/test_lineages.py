@@ -70,10 +70,8 @@ def test_two_separated_optima_are_both_kept(seed: int) -> None:
     assert info is not None and info["retired"] >= 2
 
 
-def test_runs_are_reproducible_and_restore_exactly() -> None:
-    a = minimise(ellipsoid, 3, 600, 7)
-    b = minimise(ellipsoid, 3, 600, 7)
-    assert a.to_bytes() == b.to_bytes()
+def assert_restores_exactly(a: rlpf.RLPF) -> None:
+    """A copy restored from ``a``'s checkpoint asks what ``a`` asks, and ends in its state."""
     c = rlpf.RLPF.from_bytes(a.to_bytes())
     for _ in range(50):
         x, y = a.ask(4), c.ask(4)
@@ -81,6 +79,13 @@ def test_runs_are_reproducible_and_restore_exactly() -> None:
         a.tell(x, ellipsoid(x))
         c.tell(y, ellipsoid(y))
     assert a.to_bytes() == c.to_bytes()
+
+
+def test_runs_are_reproducible_and_restore_exactly() -> None:
+    a = minimise(ellipsoid, 3, 600, 7)
+    b = minimise(ellipsoid, 3, 600, 7)
+    assert a.to_bytes() == b.to_bytes()
+    assert_restores_exactly(a)
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -109,13 +114,7 @@ def test_a_diagonal_run_is_reproducible_and_restores_exactly() -> None:
     full = minimise(ellipsoid, 4, 600, 5)
     assert a.thetas.shape == full.thetas.shape
     assert not np.array_equal(a.thetas, full.thetas)
-    c = rlpf.RLPF.from_bytes(a.to_bytes())
-    for _ in range(50):
-        x, y = a.ask(4), c.ask(4)
-        np.testing.assert_array_equal(x, y)
-        a.tell(x, ellipsoid(x))
-        c.tell(y, ellipsoid(y))
-    assert a.to_bytes() == c.to_bytes()
+    assert_restores_exactly(a)
 
 
 @pytest.mark.parametrize(
