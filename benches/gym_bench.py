@@ -35,6 +35,9 @@ Methods:
   evaluated but not told;
 - cmaes-sep: the same with ``cmaes.SepCMA``, the separable (diagonal) CMA-ES
   of Ros & Hansen 2008, the peer of rlpf-diagonal;
+- cmaes-founder: ``cmaes.CMA`` started as rlpf's first lineage is, from the
+  best of λ0 = 4 + ⌊3 ln d⌋ uniform draws (which count) with σ0 a fifth of
+  the width: what the start at the centre is worth to CMA-ES;
 - random: θ uniform in the box.
 
 The table of medians over seeds is printed, and written as Markdown and JSON.
@@ -61,7 +64,16 @@ import rlpf.rl
 
 HELD_OUT_SEED = 1_000_000
 HELD_OUT_EPISODES = 10
-METHODS = ("rlpf", "rlpf-diagonal", "rlpf-particles", "rlpf-paper", "cmaes", "cmaes-sep", "random")
+METHODS = (
+    "rlpf",
+    "rlpf-diagonal",
+    "rlpf-particles",
+    "rlpf-paper",
+    "cmaes",
+    "cmaes-sep",
+    "cmaes-founder",
+    "random",
+)
 
 
 @dataclass(frozen=True)
@@ -143,9 +155,19 @@ def run_one(config: EnvConfig, method: str, seed: int) -> dict[str, Any]:
             opt.tell(theta, r)
             opt_time += time.perf_counter() - t
             record(theta, r)
-    elif method in ("cmaes", "cmaes-sep"):
-        es_class = cmaes.CMA if method == "cmaes" else cmaes.SepCMA
-        es = es_class(mean=bounds.mean(axis=1), sigma=config.scale / 3.0, bounds=bounds, seed=seed)
+    elif method in ("cmaes", "cmaes-sep", "cmaes-founder"):
+        es_class = cmaes.SepCMA if method == "cmaes-sep" else cmaes.CMA
+        mean, sigma = bounds.mean(axis=1), config.scale / 3.0
+        if method == "cmaes-founder":
+            rng = np.random.default_rng(seed)
+            founders = rng.uniform(
+                bounds[:, 0], bounds[:, 1], (4 + int(3 * np.log(len(bounds))), len(bounds))
+            )
+            for theta in founders:
+                record(theta, reward(theta))
+            mean = founders[int(np.argmax(returns))]
+            sigma = 0.2 * float(bounds[0, 1] - bounds[0, 0])
+        es = es_class(mean=mean, sigma=sigma, bounds=bounds, seed=seed)
         while len(returns) < n_trials:
             solutions = []
             for _ in range(es.population_size):
