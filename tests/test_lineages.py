@@ -240,3 +240,35 @@ def test_global_optima_among_many_local_ones(seed: int) -> None:
     assert len(found) >= 16
     for m in found:
         assert shubert(m.theta) > best - 1e-4
+
+
+def five_uneven_peak_trap(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    # CEC 2013 F1 on [0, 30]: two global optima of 200, at the bounds 0 and 30,
+    # and local peaks of 160 at 5 and 22.5, and 140 at 12.5.
+    x = x[..., 0]
+    pieces = [
+        (2.5, 80.0 * (2.5 - x)),
+        (5.0, 64.0 * (x - 2.5)),
+        (7.5, 64.0 * (7.5 - x)),
+        (12.5, 28.0 * (x - 7.5)),
+        (17.5, 28.0 * (17.5 - x)),
+        (22.5, 32.0 * (x - 17.5)),
+        (27.5, 32.0 * (27.5 - x)),
+    ]
+    return np.select([x < edge for edge, _ in pieces], [v for _, v in pieces], 80.0 * (x - 27.5))
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_both_optima_at_the_bounds_are_found(seed: int) -> None:
+    # A run from a founder beside the optimum at 30 may converge to the local
+    # peak at 22.5 while its tip stays beside 30. The mode it found is where
+    # it converged: recorded at its tip, it marked the basin of 30 as found,
+    # and the founders there were retired by their probes (one optimum of the
+    # two missed on 5 of these 40 seeds; on none since).
+    opt = rlpf.RLPF([[0.0, 30.0]], seed=seed)
+    for _ in range(2500):
+        x = opt.ask(20)
+        opt.tell(x, five_uneven_peak_trap(x))
+    found = opt.modes(min_reward=200.0 - 1e-4)
+    assert sorted(round(float(m.theta[0])) for m in found) == [0, 30]
+

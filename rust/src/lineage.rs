@@ -302,6 +302,33 @@ pub(crate) struct Lineage {
     probe: Probe,
 }
 
+impl Lineage {
+    /// The mode a converged run found: its tip, or, if its mean ended more
+    /// than [`DUPLICATE_SIGMA`] of the width from the tip, the mean (in the
+    /// box) with the best reward of its last generation. A run that leaves
+    /// its founder's basin (a large one, or a small one whose founder was
+    /// the best point of a basin it did not converge in) keeps as its tip a
+    /// point of that basin; recorded there, the mode would retire every later
+    /// founder of that basin as already found. (The CEC 2013 Five-uneven-peak
+    /// trap: a large run from a founder at 29.6 converged to the local peak
+    /// at 22.5 with its tip at 29.87, and the founders beside the global
+    /// optimum at 30 that came after were all retired by their probes.)
+    fn converged(self, bounds: &Bounds) -> (Vec<Real>, Real) {
+        let Some(run) = self
+            .run
+            .filter(|r| distance2(&r.mean, &self.tip, bounds) > DUPLICATE_SIGMA * DUPLICATE_SIGMA)
+        else {
+            return (self.tip, self.reward);
+        };
+        // The history ends with the last generation's best and worst.
+        let best = run.history.iter().rev().nth(1).copied();
+        let mean = (run.mean.iter().enumerate())
+            .map(|(k, &m)| m.clamp(bounds.low()[k], bounds.high()[k]))
+            .collect();
+        (mean, best.unwrap_or(self.reward))
+    }
+}
+
 /// Where a waiting founder is in its hill-valley test against the nearest
 /// converged mode (see the module).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -409,8 +436,8 @@ pub(crate) struct Lineages {
     // Large runs that ended at a converged mode at least as good (see
     // `next_is_large`).
     large_duplicates: u64,
-    // The tips of the last lineages retired as converged (at most MAX_LIVE),
-    // for the duplicate test.
+    // The modes of the last lineages retired as converged (at most MAX_LIVE;
+    // see `Lineage::converged`), for the duplicate and hill-valley tests.
     done: VecDeque<(Vec<Real>, Real)>,
     // Boxed: inline it would grow every optimiser, the particle search's
     // too, by its size, and the firmware's stack by a copy of it per frame
@@ -1014,7 +1041,7 @@ impl Lineages {
             if self.done.len() == MAX_LIVE {
                 self.done.pop_front();
             }
-            self.done.push_back((done.tip, done.reward));
+            self.done.push_back(done.converged(bounds));
         }
         self.retired += 1;
         self.rank();
@@ -2210,6 +2237,35 @@ mod tests {
         ls
     }
 
+    #[test]
+    fn a_run_that_converged_away_from_its_tip_records_where_it_converged() {
+        // The five-uneven-peak trap of CEC 2013 on [0, 30]: a run from a
+        // founder at 29.87, beside the global optimum at 30, converged to the
+        // local peak at 22.5, 160. Recorded at the tip, the mode would mark
+        // the basin of 30 as found.
+        let b = Bounds::new(&[(0.0, 30.0)]).unwrap();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+        let mut run = Lineages::default().start(&mut rng, &[29.87]);
+        run.history = [170.0, 120.0, 160.0, 159.9].into();
+        let lineage = |mean: Real| Lineage {
+            id: 0,
+            tip: alloc::vec![29.87],
+            reward: 189.3,
+            run: Some(Box::new(Run {
+                mean: alloc::vec![mean],
+                ..run.clone()
+            })),
+            probe: Probe::Untested(0),
+        };
+        assert_eq!(lineage(22.5).converged(&b), (alloc::vec![22.5], 160.0));
+        // A mean outside the box is recorded on its bound.
+        assert_eq!(lineage(31.0).converged(&b), (alloc::vec![30.0], 160.0));
+        // Within DUPLICATE_SIGMA of the width of the tip, the run converged
+        // where its tip is: the tip is the mode.
+        let near = 29.87 - 0.9 * DUPLICATE_SIGMA * 30.0;
+        assert_eq!(lineage(near).converged(&b), (alloc::vec![29.87], 189.3));
+    }
+
     /// The reward of a landscape whose one peak is the mode of `converged_at(0.25, …)`.
     fn to_the_mode(x: Real) -> Real {
         -real::fabs(x - 0.25)
@@ -2625,10 +2681,11 @@ mod tests {
 
     #[test]
     fn restarts_alternate_the_regimes_and_double_the_large_population() {
-        // Every child and probe below its founder, on a flat reward: every
-        // run stalls and retires, and every founder passes its probe (a
-        // valley); new lineages come from θ told on their own, as
-        // exploration founds them.
+        // Every child below its founder, on a flat reward, and every probe
+        // below the children: every run stalls and retires, and every
+        // founder passes its probe (a valley below the modes, which are the
+        // runs' means with their children's reward); new lineages come from
+        // θ told on their own, as exploration founds them.
         let b = Bounds::new(&[(0.0, 1.0); 3]).unwrap();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
         let mut ls = Lineages::default();
@@ -2637,13 +2694,14 @@ mod tests {
         for i in 0..8 {
             ls.told(&[0.1 * i as Real, 0.5, 0.5], 1.0, &b);
             while ls.can_exploit() {
-                ls.ask(&mut rng, &mut x, &b, Boundary::Reflect, 1);
+                let drawn = ls.ask(&mut rng, &mut x, &b, Boundary::Reflect, 1);
                 let fresh = |r: &Run| r.generation == 0 && r.open == 1 && r.rs.is_empty();
                 if ls.live.len() == 1 && ls.live[0].run.as_deref().is_some_and(fresh) {
                     let r = ls.live[0].run.as_ref().unwrap();
                     starts.push((r.large, r.lambda, r.sigma));
                 }
-                ls.told(&x, 0.0, &b);
+                let probed = matches!(drawn, Drawn::Probed);
+                ls.told(&x, if probed { -1.0 } else { 0.0 }, &b);
             }
         }
         assert_eq!(starts.len(), 8);
