@@ -252,16 +252,23 @@ SIGMA0 = 2.0  # COCO practice for [-5, 5]^d: a fifth of the width
 
 
 def _cmaes_run(
-    problem: Problem, rng: np.random.Generator, popsize: int, sigma0: float, seed: int
+    problem: Problem,
+    rng: np.random.Generator,
+    popsize: int,
+    sigma0: float,
+    seed: int,
+    centre: bool = False,
 ) -> int:
-    """One run of ``cmaes.CMA`` from a uniform start in [-4, 4]^d until it stops.
+    """One run of ``cmaes.CMA`` from a uniform start in [-4, 4]^d (from the origin, the
+    centre of the box, if ``centre``) until it stops.
 
     Returns the evaluations it used.
     """
     import cmaes
 
     start = problem.evaluations
-    mean = rng.uniform(-4.0, 4.0, problem.dimension)
+    d = problem.dimension
+    mean = np.zeros(d) if centre else rng.uniform(-4.0, 4.0, d)
     es = cmaes.CMA(
         mean=mean, sigma=sigma0, bounds=problem.bounds, seed=seed, population_size=popsize
     )
@@ -287,16 +294,23 @@ def _default_popsize(d: int) -> int:
     return 4 + int(3 * math.log(d))
 
 
-def cmaes_ipop(problem: Problem, budget: int, seed: int) -> None:
+def cmaes_ipop(problem: Problem, budget: int, seed: int, centre: bool = False) -> None:
     """``cmaes.CMA`` with IPOP restarts (Auger & Hansen 2005): population doubled at each
-    restart on ``should_stop()``, σ0 = 2, each start uniform in [-4, 4]^d."""
+    restart on ``should_stop()``, σ0 = 2, each start uniform in [-4, 4]^d (the first at
+    the origin, as rlpf's first run, if ``centre``)."""
     rng = np.random.default_rng(seed)
     popsize = _default_popsize(problem.dimension)
     run = 0
     while not problem.done:
-        _cmaes_run(problem, rng, popsize, SIGMA0, seed + 7919 * run)
+        _cmaes_run(problem, rng, popsize, SIGMA0, seed + 7919 * run, centre and run == 0)
         popsize *= 2
         run += 1
+
+
+def cmaes_ipop_centre(problem: Problem, budget: int, seed: int) -> None:
+    """``cmaes-ipop`` with its first run from the origin, COCO's ``initial_solution`` and the
+    centre of the box, where rlpf's first run starts: what that start alone is worth."""
+    cmaes_ipop(problem, budget, seed, centre=True)
 
 
 def cmaes_bipop(problem: Problem, budget: int, seed: int) -> None:
@@ -370,7 +384,7 @@ METHODS: dict[str, Callable[[Problem, int, int], None]] = {
     "pycma-ipop": pycma_ipop,
     "random": random_search,
 }
-# Sweeps of the particle search's options, run only when named with --methods.
+# Sweeps of the options and cross-checks, run only when named with --methods.
 EXTRA_METHODS: dict[str, Callable[[Problem, int, int], None]] = {
     "rlpf-nosharing": rlpf_with(search="particles", sharing=False),
     "rlpf-beta5": rlpf_with(search="particles", beta=5.0),
@@ -385,6 +399,7 @@ EXTRA_METHODS: dict[str, Callable[[Problem, int, int], None]] = {
     "rlpf-eps2": rlpf_with(search="particles", eps0=2.0),
     "rlpf-shift": rlpf_with(search="particles", transform="shift"),
     "rlpf-diagonal": rlpf_with(covariance="diagonal"),
+    "cmaes-ipop-centre": cmaes_ipop_centre,
 }
 ALL_METHODS = {**METHODS, **EXTRA_METHODS}
 # Line styles of the standard methods (others cycle through matplotlib's colours).
@@ -408,6 +423,7 @@ LABELS = {
     "pycma-ipop": "CMA-ES IPOP (pycma)",
     "random": "random search",
     "rlpf-diagonal": "rlpf covariance='diagonal'",
+    "cmaes-ipop-centre": "CMA-ES IPOP (cmaes), first run from the centre",
 }
 
 

@@ -36,9 +36,8 @@ Methods:
 - cmaes-sep: the same with ``cmaes.SepCMA``, the separable (diagonal) CMA-ES
   of Ros & Hansen 2008, the peer of rlpf-diagonal;
 - cmaes-founder: ``cmaes.CMA`` started from the best of λ0 = 4 + ⌊3 ln d⌋
-  uniform draws (which count) with σ0 a fifth of the width, as rlpf's first
-  lineage starts from one of such draws (drawn by rank): what the start at
-  the centre is worth to CMA-ES;
+  uniform draws (which count) with σ0 a fifth of the width: what the start
+  at the centre is worth to CMA-ES;
 - random: θ uniform in the box.
 
 The table of medians over seeds is printed, and written as Markdown and JSON.

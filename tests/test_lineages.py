@@ -272,3 +272,12 @@ def test_both_optima_at_the_bounds_are_found(seed: int) -> None:
     found = opt.modes(min_reward=200.0 - 1e-4)
     assert sorted(round(float(m.theta[0])) for m in found) == [0, 30]
 
+
+def test_the_first_trial_is_the_centre_of_the_box() -> None:
+    # The first run starts there, as CMA-ES practice starts its mean (optuna's
+    # CmaEsSampler, nevergrad); the paper's search draws its first trial uniformly.
+    bounds = [[-1.0, 3.0], [0.0, 10.0]]
+    np.testing.assert_array_equal(rlpf.RLPF(bounds, seed=3).ask(), [1.0, 5.0])
+    assert rlpf.RLPF(bounds, seed=3).lineages is not None
+    paper = rlpf.RLPF.paper(bounds, seed=3).ask()
+    assert not np.array_equal(paper, [1.0, 5.0])

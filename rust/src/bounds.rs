@@ -98,6 +98,13 @@ impl Bounds {
         Ok(())
     }
 
+    /// The centre of the box, written into `out` (length d).
+    pub(crate) fn centre(&self, out: &mut [Real]) {
+        for ((o, &l), &h) in out.iter_mut().zip(&self.low).zip(&self.high) {
+            *o = l + 0.5 * (h - l);
+        }
+    }
+
     /// Algorithm 1, line 7: θ ~ U(Θ), written into `out` (length d).
     pub(crate) fn sample_uniform<R: Rng + ?Sized>(&self, rng: &mut R, out: &mut [Real]) {
         for ((o, &l), &h) in out.iter_mut().zip(&self.low).zip(&self.high) {

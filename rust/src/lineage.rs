@@ -25,6 +25,14 @@
 //!   dilute it. (Sharing the draws among the three best tips, 64/28/8%,
 //!   cost 1.6× CMA-ES's evaluations on the 20-D sphere and 0.17 of the bbob
 //!   ECDF at d = 20: a population run needs its draws in a row.)
+//! - **The first run starts at the box's centre.** The search's first trial
+//!   is the centre of the box, the only founder when the first run starts
+//!   (the initial phase is that one trial: [`crate::Config::initial_length`]),
+//!   where CMA-ES practice puts its mean when it is given none (optuna's
+//!   `CmaEsSampler`, nevergrad): for an optimum anywhere in the box it is
+//!   the start nearest to it on average, and for a linear policy it is the
+//!   zero policy, around which one generation tries every direction.
+//!   Exploration founds the lineages of the restarts.
 //! - **Search distribution.** A lineage starts when it is first drawn: a
 //!   (μ/μ_w, λ)-CMA-ES (Hansen 2016, "The CMA evolution strategy: a
 //!   tutorial", the default constants) with its mean at the tip. Its

@@ -22,9 +22,9 @@ use crate::options::{Options, ScheduleArg, TransformArg, Wrap};
 ///
 /// - seed=None: int in [0, 2**64); None draws one from the OS (read it back
 ///   as opt.seed).
-/// - n_explore=None: L, the initial phase of pure exploration; None is
-///   4 + ⌊3 ln d⌋ (one CMA-ES generation) with the lineages, 10·d with the
-///   particle search.
+/// - n_explore=None: L, the initial phase of pure exploration; None is 1
+///   with the lineages (their first trial, the box's centre, where the
+///   first run starts), 10·d with the particle search.
 /// - p_explore=0.02: P_explore after the initial phase; or a callable
 ///   n -> probability (one Python call per ask); or a tuple ("constant", p),
 ///   ("initial", floor), ("linear", floor, over), ("exponential", floor, rate).

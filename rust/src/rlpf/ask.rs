@@ -109,9 +109,14 @@ impl Rlpf {
         self.particles.is_empty() || idle || v < p_explore
     }
 
-    /// Line 7: θ_n ~ U(Θ).
+    /// Line 7: θ_n ~ U(Θ); with the lineages the first trial is the box's
+    /// centre instead, where the first run starts ([`crate::lineage`]).
     fn explore(&mut self, theta: &mut [Real]) {
-        self.config.bounds.sample_uniform(&mut self.rng, theta);
+        if self.trials == 1 && self.lineages.is_some() {
+            self.config.bounds.centre(theta);
+        } else {
+            self.config.bounds.sample_uniform(&mut self.rng, theta);
+        }
     }
 
     /// Lines 18–19: θ_n = θ_k + ε_n, ε_n scaled by the own scale of the tip

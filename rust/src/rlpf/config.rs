@@ -260,14 +260,13 @@ impl Config {
     }
 
     /// L in use: as given, or [`DEFAULT_EXPLORE_PER_DIM`]·d with the
-    /// particle search, and λ0 = 4 + ⌊3 ln d⌋ with the lineages, one
-    /// generation's worth of uniform draws, the best of which the first run
-    /// starts from (10·d cost CartPole-v1 a quarter of its budget).
+    /// particle search, and 1 with the lineages: their first trial, the
+    /// box's centre, where the first run starts (see [`crate::lineage`]);
+    /// exploration then founds the lineages of the restarts.
     pub fn initial_length(&self) -> u64 {
-        let d = self.bounds.dim();
         self.n_explore.unwrap_or(match self.search {
-            Search::Particles => DEFAULT_EXPLORE_PER_DIM * d as u64,
-            Search::Lineages => u64::from(crate::lineage::default_population(d)),
+            Search::Particles => DEFAULT_EXPLORE_PER_DIM * self.bounds.dim() as u64,
+            Search::Lineages => 1,
         })
     }
 
@@ -461,7 +460,7 @@ mod tests {
             cfg.clone().search(Search::Particles).initial_length(),
             3 * DEFAULT_EXPLORE_PER_DIM
         );
-        assert_eq!(cfg.initial_length(), 7);
+        assert_eq!(cfg.initial_length(), 1);
         assert_eq!(DEFAULT_EXPLORE_PER_DIM, 10);
         let noise = cfg.build_noise().unwrap();
         assert_eq!(noise.eps0(), &[0.1, 0.1, 0.5]);
