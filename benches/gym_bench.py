@@ -344,14 +344,14 @@ def main(argv: list[str] | None = None) -> int:
         ]
     methods = args.methods.split(",")
     jobs = [(c, m, s) for c in configs for m in methods for s in range(seeds)]
-    # The other methods' runs of an earlier full run are kept (same configs and
-    # seeds: the same numbers), so one method can be rerun alone.
+    # The other runs of an earlier full run are kept (same configs and seeds:
+    # the same numbers), so one method or one environment can be rerun alone.
     kept: list[dict[str, Any]] = []
     if not args.quick and os.path.exists(args.json):
         with open(args.json) as f:
             earlier = json.load(f)["runs"]
         envs = {c.env for c in configs}
-        kept = [r for r in earlier if r["method"] not in methods and r["env"] in envs]
+        kept = [r for r in earlier if not (r["method"] in methods and r["env"] in envs)]
     # the slowest first, so the pool does not end on one long run
     jobs.sort(key=lambda j: -j[0].budget)
     t0 = time.perf_counter()

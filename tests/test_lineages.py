@@ -275,9 +275,11 @@ def test_both_optima_at_the_bounds_are_found(seed: int) -> None:
 
 def test_the_first_trial_is_the_centre_of_the_box() -> None:
     # The first run starts there, as CMA-ES practice starts its mean (optuna's
-    # CmaEsSampler, nevergrad); the paper's search draws its first trial uniformly.
+    # CmaEsSampler, nevergrad). An initial phase the caller sets is uniform draws, as
+    # the paper's search draws every trial of its own.
     bounds = [[-1.0, 3.0], [0.0, 10.0]]
-    np.testing.assert_array_equal(rlpf.RLPF(bounds, seed=3).ask(), [1.0, 5.0])
-    assert rlpf.RLPF(bounds, seed=3).lineages is not None
-    paper = rlpf.RLPF.paper(bounds, seed=3).ask()
-    assert not np.array_equal(paper, [1.0, 5.0])
+    opt = rlpf.RLPF(bounds, seed=3)
+    np.testing.assert_array_equal(opt.ask(), [1.0, 5.0])
+    assert opt.lineages is not None
+    for other in (rlpf.RLPF(bounds, seed=3, n_explore=5), rlpf.RLPF.paper(bounds, seed=3)):
+        assert not np.array_equal(other.ask(), [1.0, 5.0])

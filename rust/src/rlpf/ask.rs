@@ -109,10 +109,12 @@ impl Rlpf {
         self.particles.is_empty() || idle || v < p_explore
     }
 
-    /// Line 7: θ_n ~ U(Θ); with the lineages the first trial is the box's
-    /// centre instead, where the first run starts ([`crate::lineage`]).
+    /// Line 7: θ_n ~ U(Θ); with the lineages and the default initial phase
+    /// the first trial is the box's centre instead, where the first run
+    /// starts ([`crate::lineage`]). An initial phase the caller sets is L
+    /// uniform draws, as in Algorithm 1.
     fn explore(&mut self, theta: &mut [Real]) {
-        if self.trials == 1 && self.lineages.is_some() {
+        if self.trials == 1 && self.lineages.is_some() && self.config.n_explore.is_none() {
             self.config.bounds.centre(theta);
         } else {
             self.config.bounds.sample_uniform(&mut self.rng, theta);

@@ -259,9 +259,9 @@ impl Config {
         self.boundary
     }
 
-    /// L in use: as given, or [`DEFAULT_EXPLORE_PER_DIM`]·d with the
-    /// particle search, and 1 with the lineages: their first trial, the
-    /// box's centre, where the first run starts (see [`crate::lineage`]);
+    /// L in use: as given (L uniform draws), or [`DEFAULT_EXPLORE_PER_DIM`]·d
+    /// with the particle search, and 1 with the lineages: their first trial,
+    /// the box's centre, where the first run starts (see [`crate::lineage`]);
     /// exploration then founds the lineages of the restarts.
     pub fn initial_length(&self) -> u64 {
         self.n_explore.unwrap_or(match self.search {
