@@ -10,8 +10,8 @@ measures both, in [-5, 5]^10, one trial per ask, the library's defaults, 20 seed
 median [interquartile range] of the trials until the best f is within 10^-8 of f's
 minimum (budget 20000):
 
-- the sphere ‖θ − c‖² with c = 0 (the centre), 1.3, 4 (one unit inside the bound) and 5
-  (on the corner);
+- the sphere ‖θ − c‖² with c = 1.3 (inside), 4 (one unit inside the bound) and 5 (on the
+  corner); not c = 0, the centre of the box, which is the lineages' first trial;
 - a linear function Σ |a_i|·5 − a_i·θ_i, minimal at the corner 5·sign(a) (bbob's f5 has
   this shape).
 
@@ -41,7 +41,6 @@ def linear(x: np.ndarray) -> np.ndarray:
 
 
 PROBLEMS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
-    "sphere, optimum at the centre (c = 0)": sphere(0.0),
     "sphere, c = 1.3": sphere(1.3),
     "sphere, one unit inside the bound (c = 4)": sphere(4.0),
     "sphere, optimum on the corner (c = 5)": sphere(5.0),
