@@ -27,12 +27,20 @@
 //!   ECDF at d = 20: a population run needs its draws in a row.)
 //! - **The first run starts at the box's centre.** The search's first trial
 //!   is the centre of the box, the only founder when the first run starts
-//!   (the initial phase is that one trial: [`crate::Config::initial_length`]),
+//!   (the default initial phase is that one trial:
+//!   [`crate::Config::initial_length`]; one the caller sets is uniform draws),
 //!   where CMA-ES practice puts its mean when it is given none (optuna's
 //!   `CmaEsSampler`, nevergrad): for an optimum anywhere in the box it is
 //!   the start nearest to it on average, and for a linear policy it is the
 //!   zero policy, around which one generation tries every direction.
-//!   Exploration founds the lineages of the restarts.
+//!   Exploration founds the lineages of the restarts. (Started from a
+//!   founder drawn by rank among λ0 uniform draws, the restarts' rule, the
+//!   first run needed 162 episodes of CartPole-v1 to reach 500, median of 100
+//!   seeds, against 128 since and CMA-ES's 100 from the centre; bbob at 1000·d,
+//!   three seeds × 15 instances, 0.825 / 0.754 / 0.686 / 0.622 / 0.543 at
+//!   d = 2 / 3 / 5 / 10 / 20 against 0.824 / 0.760 / 0.689 / 0.629 / 0.548
+//!   since; at d = 20 f15–f19 0.282 against 0.307 and f20–f24 0.235
+//!   against 0.212, CMA-ES IPOP's 0.298 and 0.241.)
 //! - **Search distribution.** A lineage starts when it is first drawn: a
 //!   (μ/μ_w, λ)-CMA-ES (Hansen 2016, "The CMA evolution strategy: a
 //!   tutorial", the default constants) with its mean at the tip. Its
@@ -51,9 +59,11 @@
 //!   0.85 / 0.50, and the whole suite 0.739 / 0.654 / 0.593 → 0.748 /
 //!   0.684 / 0.617. With a hundred draws the linear slope f5 at d = 20,
 //!   instances 1–3, reached 0.82 of its targets instead of all. Optima on
-//!   the bounds pay for redrawing: the CEC 2013 five-uneven-peak trap,
-//!   whose two optima are its bounds, had 0.96 of them found over 40 seeds
-//!   instead of all; 0.950 since the shift of the restarts below.) When
+//!   the bounds seemed to pay for redrawing: the CEC 2013 five-uneven-peak
+//!   trap, whose two optima are its bounds, had 0.96 of them found over 40
+//!   seeds instead of all, and 0.950 after the shift of the restarts below,
+//!   until a converged run's mode was recorded where the run converged
+//!   rather than at its tip ([`Lineage::converged`]): all of them since.) When
 //!   every draw leaves the box, as for a mean against a bound in several
 //!   coordinates, the last is reflected, and x
 //!   is the sample itself (the ask keeps it), so a mean against a bound is
@@ -68,9 +78,9 @@
 //!   not a tip the search cannot leave. With [`Covariance::Diagonal`] C is
 //!   diagonal (sep-CMA-ES), its variances learned (d + 2)/3 times as fast,
 //!   and A their square roots: every step above is O(d). On bbob at 1000·d
-//!   (15 instances) it reaches 0.632 of the separable functions' targets at
-//!   d = 20 against the full C's 0.621, but 0.207 of the ill-conditioned
-//!   ones' against 0.844, whose axes are rotated; on Pendulum-v1's MLP (d =
+//!   (15 instances) it reaches 0.630 of the separable functions' targets at
+//!   d = 20 against the full C's 0.624, but 0.208 of the ill-conditioned
+//!   ones' against 0.870, whose axes are rotated; on Pendulum-v1's MLP (d =
 //!   41, 1000 trials, about 60 generations) its runs reach the swing-up in 9
 //!   of 10 seeds against 6 (`benches/results/bbob/covariance`,
 //!   `benches/results/gym_bench.md`). So C is full by default.
@@ -107,7 +117,7 @@
 //!   may pass a mode on its way to a better one. (At the CEC 2013 budgets the
 //!   large runs took three fifths of Shubert's and Vincent's trials, half of
 //!   them as duplicates. Over 40 seeds, with both rules, 0.964 of Shubert's
-//!   optima are found instead of 0.931, 0.996 of Vincent's instead of 0.947,
+//!   optima were found instead of 0.931, 0.996 of Vincent's instead of 0.947,
 //!   and 0.950 of the Five-uneven-peak trap's instead of 0.963; bbob at
 //!   1000·d, three seeds, 0.826 / 0.754 / 0.685 / 0.622 instead of 0.825 /
 //!   0.748 / 0.684 / 0.617 at d = 2, 3, 5, 10, the Schaffer functions f17 and
