@@ -109,12 +109,11 @@ impl Rlpf {
         self.particles.is_empty() || idle || v < p_explore
     }
 
-    /// Line 7: θ_n ~ U(Θ); with the lineages and the default initial phase
-    /// the first trial is the box's centre instead, where the first run
-    /// starts ([`crate::lineage`]). An initial phase the caller sets is L
-    /// uniform draws, as in Algorithm 1.
+    /// Line 7: θ_n ~ U(Θ); the lineages' default first trial is the box's
+    /// centre instead, where the first run starts
+    /// ([`crate::Config::initial_length`], [`crate::lineage`]).
     fn explore(&mut self, theta: &mut [Real]) {
-        if self.trials == 1 && self.lineages.is_some() && self.config.n_explore.is_none() {
+        if self.trials == 1 && self.config.starts_at_centre() {
             self.config.bounds.centre(theta);
         } else {
             self.config.bounds.sample_uniform(&mut self.rng, theta);

@@ -270,6 +270,12 @@ impl Config {
         })
     }
 
+    /// Whether the first trial is the box's centre rather than a uniform
+    /// draw: the lineages' default initial phase ([`Config::initial_length`]).
+    pub(crate) fn starts_at_centre(&self) -> bool {
+        self.search == Search::Lineages && self.n_explore.is_none()
+    }
+
     /// Whether rewards are maximised.
     pub fn maximizes(&self) -> bool {
         self.maximize
