@@ -274,3 +274,87 @@ fn grs_when_p_explore_is_one() {
         assert!((h as Real - 2000.0).abs() < 200.0, "{hist:?}");
     }
 }
+
+#[test]
+fn x0_is_the_first_trial_and_survives_a_restore() {
+    let b = [(-50.0, 50.0), (0.0, 10.0)];
+    let x0 = [12.5, 9.0];
+    let searches = [
+        Config::new(&b).unwrap(),
+        Config::new(&b).unwrap().n_explore(5),
+        Config::paper(&b).unwrap(),
+    ];
+    for cfg in searches {
+        let mut opt = Rlpf::new(cfg.clone().x0(&x0).seed(3)).unwrap();
+        let mut theta = [0.0; 2];
+        opt.ask_into(&mut theta).unwrap();
+        assert_eq!(theta, x0);
+        opt.tell(&theta, reward(&theta)).unwrap();
+        // The second trial is no longer x0, and a restored copy asks what
+        // the original asks.
+        let copy = Rlpf::from_bytes(&opt.to_bytes()).unwrap();
+        assert_eq!(copy.config().x0_value(), Some(&x0[..]));
+        let (mut a, mut b) = (opt, copy);
+        assert_eq!(run(&mut a, 30), run(&mut b, 30));
+        // Without x0 the same seed starts elsewhere.
+        let mut other = Rlpf::new(cfg.seed(3)).unwrap();
+        other.ask_into(&mut theta).unwrap();
+        assert_ne!(theta, x0);
+    }
+}
+
+#[test]
+fn x0_of_the_wrong_length_or_outside_the_box_is_refused() {
+    let cfg = || Config::new(&[(-1.0, 1.0), (0.0, 5.0)]).unwrap();
+    for (x0, message) in [
+        (&[0.0][..], "x0 must have length 2, got 1"),
+        (
+            &[0.0, 5.5],
+            "x0[1] must lie in the bounds [0.0, 5.0], got 5.5",
+        ),
+        (
+            &[Real::NAN, 1.0],
+            "x0[0] must lie in the bounds [-1.0, 1.0], got NaN",
+        ),
+    ] {
+        let err = Rlpf::new(cfg().x0(x0)).unwrap_err();
+        assert_eq!(err.to_string(), message);
+    }
+    // On the bounds is inside.
+    assert!(Rlpf::new(cfg().x0(&[-1.0, 5.0])).is_ok());
+}
+
+#[test]
+fn sigma0_is_the_first_runs_step_and_the_restarts_keep_theirs() {
+    // A flat reward: the first run stalls and retires, and the next starts
+    // with the restarts' σ0 (0.2 of the width, or less in the small regime).
+    let b = [(-1.0, 1.0); 2];
+    let cfg = Config::new(&b)
+        .unwrap()
+        .x0(&[0.5, 0.5])
+        .sigma0(0.01)
+        .seed(2);
+    let mut opt = Rlpf::new(cfg.clone()).unwrap();
+    let mut theta = [0.0; 2];
+    let mut sigmas = Vec::new();
+    for _ in 0..3000 {
+        opt.ask_into(&mut theta).unwrap();
+        opt.tell(&theta, 1.0).unwrap();
+        // None while every lineage has retired and none waits.
+        if let (_, Some(live)) = opt.lineages().unwrap() {
+            sigmas.push(live.0);
+        }
+    }
+    // The founder x0, then its run's first generation (λ0 = 5 at d = 2).
+    assert_eq!(sigmas[..5], [0.01; 5]);
+    assert!(opt.lineages().unwrap().0 .1 > 1, "no second run retired");
+    assert!(sigmas.iter().any(|&s| s > 0.05), "the restarts kept sigma0");
+    // A restored copy keeps it; a step of no length is refused.
+    let copy = Rlpf::from_bytes(&opt.to_bytes()).unwrap();
+    assert_eq!(copy.config().sigma0_value(), 0.01);
+    let err = Rlpf::new(cfg.sigma0(0.0)).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "sigma0 must be in (0, 1], a fraction of each width, got 0.0"
+    );
+}

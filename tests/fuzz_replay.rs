@@ -100,7 +100,7 @@ fn restore_sweep() {
 /// The checkpoint fixtures, one per format version, oldest first; the last
 /// is the version this build writes. Each `.bin` has a `.txt` of what a
 /// reader must find in it.
-const FIXTURES: [(u16, &str); 11] = [
+const FIXTURES: [(u16, &str); 12] = [
     (1, "tests/fixtures/checkpoint-v1"),
     (2, "tests/fixtures/checkpoint-v2"),
     (3, "tests/fixtures/checkpoint-v3"),
@@ -112,13 +112,14 @@ const FIXTURES: [(u16, &str); 11] = [
     (9, "tests/fixtures/checkpoint-v9"),
     (10, "tests/fixtures/checkpoint-v10"),
     (11, "tests/fixtures/checkpoint-v11"),
+    (12, "tests/fixtures/checkpoint-v12"),
 ];
 
 /// Checkpoints of the same run written by f32 builds (feature `f32`), one
 /// per format version since the feature, oldest first; the last is the
 /// version an f32 build writes. Refused by f64 builds for their width, read
 /// by an f32 build of their version, refused by a later one as older.
-const F32_FIXTURES: [(u16, &str); 8] = [
+const F32_FIXTURES: [(u16, &str); 9] = [
     (4, "tests/fixtures/checkpoint-v4-f32"),
     (5, "tests/fixtures/checkpoint-v5-f32"),
     (6, "tests/fixtures/checkpoint-v6-f32"),
@@ -127,6 +128,7 @@ const F32_FIXTURES: [(u16, &str); 8] = [
     (9, "tests/fixtures/checkpoint-v9-f32"),
     (10, "tests/fixtures/checkpoint-v10-f32"),
     (11, "tests/fixtures/checkpoint-v11-f32"),
+    (12, "tests/fixtures/checkpoint-v12-f32"),
 ];
 
 fn fixture_path(name: &str) -> PathBuf {

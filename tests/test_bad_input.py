@@ -100,6 +100,10 @@ def test_invalid_bounds_shapes(bounds: Any, raises_named: RaisesNamed) -> None:
         ("ess_threshold", NAN, {"variant": "sir"}),
         ("boundary", "wrap", {}),
         ("noise", "cauchy", {}),
+        ("sigma0", 0.0, {}),
+        ("sigma0", -0.1, {}),
+        ("sigma0", 1.5, {}),
+        ("sigma0", NAN, {}),
     ],
 )
 def test_invalid_options(
@@ -115,6 +119,16 @@ def test_invalid_options(
 def test_invalid_eps0_vectors(eps0: Any, raises_named: RaisesNamed) -> None:
     with raises_named("eps0"):
         rlpf.RLPF(UNIT2, seed=0, eps0=eps0)
+
+
+@pytest.mark.parametrize(
+    "x0",
+    [[0.5], [0.5, 0.5, 0.5], [0.5, 1.5], [-0.1, 0.5], [NAN, 0.5], [0.5, INF], [[0.5, 0.5]]],
+    ids=repr,
+)
+def test_invalid_x0_vectors(x0: Any, raises_named: RaisesNamed) -> None:
+    with raises_named("x0"):
+        rlpf.RLPF(UNIT2, seed=0, x0=x0)
 
 
 # ------------------------------------------------------------------ single tells

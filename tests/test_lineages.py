@@ -273,6 +273,51 @@ def test_both_optima_at_the_bounds_are_found(seed: int) -> None:
     assert sorted(round(float(m.theta[0])) for m in found) == [0, 30]
 
 
+@pytest.mark.parametrize("batch", [1, 10])
+def test_x0_is_the_first_trial_and_the_first_run_starts_there(batch: int) -> None:
+    # Asked alone, x0 is the only founder; asked in a batch, the other draws are
+    # founders too, and the first run still starts from x0.
+    bounds = [[-1.0, 3.0], [0.0, 10.0]]
+    x0 = [2.5, 1.0]
+    for seed in SEEDS:
+        opt = rlpf.RLPF(bounds, seed=seed, x0=x0, sigma0=0.01)
+        first = opt.ask(batch)
+        np.testing.assert_array_equal(first[0], x0)
+        opt.tell(first, -np.sum(first**2, axis=1))
+        children = opt.ask(5)
+        lineages = opt.lineages
+        assert lineages is not None
+        np.testing.assert_array_equal(lineages["mean"], x0)
+        assert lineages["sigma"] == 0.01
+        # σ0 is a fraction of each width (4 and 10): the children lie within 5σ0.
+        assert np.all(np.abs(children - x0) < 5 * 0.01 * np.array([4.0, 10.0]))
+    # A restored copy of a fresh optimiser asks x0 first too, and so do the
+    # caller's initial phase and the particle search.
+    fresh = rlpf.RLPF(bounds, seed=3, x0=x0)
+    others = [rlpf.RLPF.from_bytes(fresh.to_bytes()), rlpf.RLPF(bounds, seed=3, x0=x0, n_explore=5)]
+    others.append(rlpf.RLPF(bounds, seed=3, x0=x0, search="particles"))
+    for other in others:
+        np.testing.assert_array_equal(other.ask(), x0)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_a_start_near_the_optimum_with_a_small_sigma0_is_faster(seed: int) -> None:
+    # A start the caller trusts (0.1 from the optimum in each coordinate) with
+    # σ0 = 1% of the width: measured 540–610 trials to 1e-8 over seeds 0–5,
+    # against 710–860 from the centre with the default σ0.
+    def trials_to_1e_8(**options: Any) -> int:
+        opt = rlpf.RLPF([[-5.0, 5.0]] * 5, seed=seed, maximize=False, **options)
+        for i in range(1, 301):
+            x = opt.ask(10)
+            opt.tell(x, sphere(x))
+            if opt.best[1] < 1e-8:
+                return 10 * i
+        return 3000
+
+    warm = trials_to_1e_8(x0=[1.4] * 5, sigma0=0.01)
+    assert warm < 0.85 * trials_to_1e_8()
+
+
 def test_the_first_trial_is_the_centre_of_the_box() -> None:
     # The first run starts there, as CMA-ES practice starts its mean (optuna's
     # CmaEsSampler, nevergrad). An initial phase the caller sets is uniform draws, as
@@ -281,5 +326,15 @@ def test_the_first_trial_is_the_centre_of_the_box() -> None:
     opt = rlpf.RLPF(bounds, seed=3)
     np.testing.assert_array_equal(opt.ask(), [1.0, 5.0])
     assert opt.lineages is not None
+    # Asked in a batch, the other draws are founders too, and the first run still
+    # starts at the centre, whichever of the batch is best.
+    for seed in SEEDS:
+        opt = rlpf.RLPF(bounds, seed=seed)
+        first = opt.ask(10)
+        opt.tell(first, -np.sum((first - [3.0, 0.0]) ** 2, axis=1))
+        opt.ask()
+        lineages = opt.lineages
+        assert lineages is not None
+        np.testing.assert_array_equal(lineages["mean"], [1.0, 5.0])
     for other in (rlpf.RLPF(bounds, seed=3, n_explore=5), rlpf.RLPF.paper(bounds, seed=3)):
         assert not np.array_equal(other.ask(), [1.0, 5.0])

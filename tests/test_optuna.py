@@ -189,6 +189,9 @@ def test_bad_options(raises_named: Any) -> None:
         RLPFSampler(pruned="sometimes")
     with raises_named("eps0"):
         RLPFSampler(eps0=0.1)
+    with raises_named("x0") as info:
+        RLPFSampler(x0=[0.5])
+    assert "study.enqueue_trial" in str(info.value)
     with raises_named("seed", -1):
         RLPFSampler(seed=-1)
     with raises_named("decay", 0.0):

@@ -90,6 +90,18 @@ def test_asks_are_in_the_space() -> None:
         assert list(p) == ["lr", "model", "x", "name"]
 
 
+def test_x0_is_a_dict_of_parameters(raises_named: Any) -> None:
+    start = {"lr": 1e-3, "model": {"layers": 4, "act": "tanh", "width": 64}, "x": 0.3}
+    opt = Optimizer(mixed_space(), seed=0, x0=start)
+    first = opt.ask()
+    # lr is searched as ln(lr): exp(ln(1e-3)) is 1e-3 to rounding.
+    assert math.isclose(first.pop("lr"), 1e-3, rel_tol=1e-12)
+    assert first == {"model": start["model"], "x": 0.3, "name": "constant"}
+    with raises_named("x0") as info:
+        Optimizer(mixed_space(), seed=0, x0={**start, "model": {"layers": 4, "act": "tanh"}})
+    assert "lack 'model.width'" in str(info.value)
+
+
 @pytest.mark.parametrize("seed", range(5))
 def test_mixed_problem_finds_the_known_optimum(seed: int) -> None:
     opt = Optimizer(mixed_space(), seed=seed)

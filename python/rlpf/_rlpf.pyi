@@ -52,6 +52,7 @@ class RLPF:
         *,
         seed: int | None = None,
         n_explore: int | None = None,
+        x0: npt.ArrayLike | None = None,
         p_explore: _Schedule = 0.02,
         eps0: npt.ArrayLike | None = None,
         decay: float | None = None,
@@ -68,6 +69,7 @@ class RLPF:
         noise_scale: str = "local",
         search: str = "lineages",
         covariance: str = "full",
+        sigma0: float = 0.2,
         sharing: bool = True,
         maximize: bool = True,
     ) -> RLPF: ...

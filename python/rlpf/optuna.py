@@ -136,7 +136,8 @@ class RLPFSampler(BaseSampler):
     **options:
         Keyword options of :class:`rlpf.RLPF` (``n_explore``,
         ``p_explore``, ``transform``, ...) but ``seed``, ``eps0`` (set per
-        parameter by the encoding) and ``maximize`` (the study's direction).
+        parameter by the encoding), ``maximize`` (the study's direction) and
+        ``x0`` (a start is ``study.enqueue_trial(params)``).
     """
 
     def __init__(
@@ -153,6 +154,12 @@ class RLPFSampler(BaseSampler):
                     f"{name} is set by the sampler (the search space and the study's "
                     f"direction), got {name}={options[name]!r}"
                 )
+        if "x0" in options:
+            raise ValueError(
+                "x0 has no place in a sampler, whose search space is known only at the first "
+                "trial: enqueue the start with study.enqueue_trial(params), "
+                f"got x0={options['x0']!r}"
+            )
         if pruned not in _PRUNED:
             raise ValueError(f"pruned must be one of {', '.join(_PRUNED)}, got {pruned!r}")
         if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):

@@ -562,7 +562,7 @@ def policy_search(
     ``max_steps`` and ``env_kwargs`` build the :class:`EpisodeReturn`;
     ``executor``, ``n_workers``, ``ordered`` and ``progress`` go to
     :func:`rlpf.optimize`, the remaining options (``seed``, ``n_explore``,
-    ``eps0``, ...) to :class:`rlpf.RLPF`.
+    ``x0``, a policy's θ to start from, ...) to :class:`rlpf.RLPF`.
     """
     if policy is None:
         policy = Policy.for_env(

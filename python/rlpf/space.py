@@ -369,7 +369,8 @@ class Optimizer:
     ``Optimizer(space, **options)`` takes a :class:`Space` or the dict that
     defines one, and the options of :class:`rlpf.RLPF` (``seed``,
     ``n_explore``, ``maximize``, ...) except ``eps0``, which the space sets
-    per parameter (see :mod:`rlpf.space`). ``opt.rlpf`` is the core
+    per parameter (see :mod:`rlpf.space`); ``x0``, the first trial, is a
+    dict of parameters, as ``ask`` returns. ``opt.rlpf`` is the core
     optimiser, on the encoded box.
 
     State is exact: ``to_bytes``/``from_bytes``, pickle and ``save``/
@@ -385,6 +386,11 @@ class Optimizer:
                 "eps0 is set per parameter by the space (5% of a Float's width, whole steps "
                 f"for an Int, one option for a Choice), got eps0={options['eps0']!r}"
             )
+        if options.get("x0") is not None:
+            try:
+                options["x0"] = self.space.encode(options["x0"])
+            except ValueError as exc:
+                raise ValueError(f"x0: {exc}") from None
         self.rlpf = RLPF(self.space.bounds, eps0=self.space.eps0, **options)
         # id(dict) -> (the dict as asked, its θ); the object is kept, so its id stays unique
         self._pending: collections.OrderedDict[int, tuple[Params, Params, NDArray[np.float64]]]

@@ -65,7 +65,7 @@ const OTHER_WIDTH: ([u8; 4], &str) = (
     "checkpoint of an f64 build; this build's floats are f32 (feature f32)",
 );
 /// The format version written by this build.
-pub const FORMAT_VERSION: u16 = 11;
+pub const FORMAT_VERSION: u16 = 12;
 const HEADER: usize = 4 + 2 + 8 + 8;
 
 use crate::hash::fnv1a_bytes as fnv1a;

@@ -46,6 +46,15 @@ pub enum Error {
         value: Real,
         expected: &'static str,
     },
+    /// A point given as an option (`name`, such as `x0`) is NaN, infinite or
+    /// outside Θ in dimension `dim`.
+    OutOfBounds {
+        name: &'static str,
+        dim: usize,
+        value: Real,
+        low: Real,
+        high: Real,
+    },
     /// An operation needs an option that the configuration does not have.
     Unsupported {
         what: &'static str,
@@ -135,6 +144,16 @@ impl fmt::Display for Error {
             } => {
                 write!(f, "{name} must be {expected}, got {value:?}")
             }
+            Error::OutOfBounds {
+                name,
+                dim,
+                value,
+                low,
+                high,
+            } => write!(
+                f,
+                "{name}[{dim}] must lie in the bounds [{low:?}, {high:?}], got {value:?}"
+            ),
             Error::Unsupported { what, needs } => write!(f, "{what} needs {needs}"),
             Error::Decode { reason } => write!(f, "cannot restore state: {reason}"),
             Error::Memory { what, elements } => write!(
@@ -203,5 +222,16 @@ mod tests {
             high: 1.0,
         };
         assert!(e.to_string().contains("bounds[1]"));
+        let e = Error::OutOfBounds {
+            name: "x0",
+            dim: 1,
+            value: Real::NAN,
+            low: 0.0,
+            high: 5.0,
+        };
+        assert_eq!(
+            e.to_string(),
+            "x0[1] must lie in the bounds [0.0, 5.0], got NaN"
+        );
     }
 }

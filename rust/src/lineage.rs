@@ -26,9 +26,11 @@
 //!   cost 1.6× CMA-ES's evaluations on the 20-D sphere and 0.17 of the bbob
 //!   ECDF at d = 20: a population run needs its draws in a row.)
 //! - **The first run starts at the box's centre.** The search's first trial
-//!   is the centre of the box, the only founder when the first run starts
-//!   (the default initial phase is that one trial:
-//!   [`crate::Config::initial_length`]; one the caller sets is uniform draws),
+//!   is the centre of the box ([`crate::Config::x0`] when given, and the
+//!   first run's σ0 [`crate::Config::sigma0`]; the default initial phase is
+//!   that one trial: [`crate::Config::initial_length`]; one the caller sets
+//!   is uniform draws), and the first run starts from it once it is told,
+//!   also when it was asked in a batch whose other draws are founders too,
 //!   where CMA-ES practice puts its mean when it is given none (optuna's
 //!   `CmaEsSampler`, nevergrad): for an optimum anywhere in the box it is
 //!   the start nearest to it on average, and for a linear policy it is the
@@ -36,11 +38,14 @@
 //!   Exploration founds the lineages of the restarts. (Started from a
 //!   founder drawn by rank among λ0 uniform draws, the restarts' rule, the
 //!   first run needed 162 episodes of CartPole-v1 to reach 500, median of 100
-//!   seeds, against 128 since and CMA-ES's 100 from the centre; bbob at 1000·d,
-//!   three seeds × 15 instances, 0.825 / 0.754 / 0.686 / 0.622 / 0.543 at
-//!   d = 2 / 3 / 5 / 10 / 20 against 0.824 / 0.760 / 0.689 / 0.629 / 0.548
-//!   since; at d = 20 f15–f19 0.282 against 0.307 and f20–f24 0.235
-//!   against 0.212, CMA-ES IPOP's 0.298 and 0.241.)
+//!   seeds, against 128 from the centre and CMA-ES's 100; bbob at 1000·d in
+//!   batches of 10, three seeds × 15 instances, reached 0.825 / 0.754 /
+//!   0.686 / 0.622 / 0.543 at d = 2 / 3 / 5 / 10 / 20 against 0.829 / 0.759
+//!   / 0.698 / 0.631 / 0.555 from the centre, and at d = 20 f15–f19 0.282
+//!   against 0.305 and f20–f24 0.235 against 0.247, CMA-ES IPOP's 0.298 and
+//!   0.241. With the centre first but the first run drawn by rank from the
+//!   founders of the first batch: 0.824 / 0.760 / 0.689 / 0.629 / 0.548,
+//!   f20–f24 at d = 20 0.212.)
 //! - **Search distribution.** A lineage starts when it is first drawn: a
 //!   (μ/μ_w, λ)-CMA-ES (Hansen 2016, "The CMA evolution strategy: a
 //!   tutorial", the default constants) with its mean at the tip. Its
@@ -105,7 +110,8 @@
 //!   before any doubled population: bbob's ECDF at 1000·d, three seeds, was
 //!   0.004–0.018 lower at d = 2, 3, 5, 10, and the step ellipsoid f7 at d = 10
 //!   reached 0.37 of its targets instead of 0.70.) A large run that ends
-//!   (converged, flat or unable to catch up) within [`DUPLICATE_SIGMA`] of the
+//!   (converged, flat or unable to catch up) with its mode (where it would be
+//!   recorded: `Lineage::converged`) within [`DUPLICATE_SIGMA`] of the
 //!   width of a converged mode at least as good found nothing the search did
 //!   not have: each one raises the small regime's share by one part, up to
 //!   [`DUPLICATE_SHIFT`], so the large regime starts only once the small one
@@ -331,12 +337,11 @@ impl Lineage {
     /// trap: a large run from a founder at 29.6 converged to the local peak
     /// at 22.5 with its tip at 29.87, and the founders beside the global
     /// optimum at 30 that came after were all retired by their probes.)
-    fn converged(self, bounds: &Bounds) -> (Vec<Real>, Real) {
-        let Some(run) = self
-            .run
+    fn converged(&self, bounds: &Bounds) -> (Vec<Real>, Real) {
+        let Some(run) = (self.run.as_ref())
             .filter(|r| distance2(&r.mean, &self.tip, bounds) > DUPLICATE_SIGMA * DUPLICATE_SIGMA)
         else {
-            return (self.tip, self.reward);
+            return (self.tip.clone(), self.reward);
         };
         // The history ends with the last generation's best and worst.
         let best = run.history.iter().rev().nth(1).copied();
@@ -432,11 +437,15 @@ pub(crate) struct Run {
 }
 
 /// The live lineages, their ranking, the open asks and the restart regimes.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct Lineages {
-    // The shape of C of each run this starts.
+    // The shape of C of each run this starts, and the first run's σ0
+    // (`Config::sigma0`) and founder: the first trial when it is not a
+    // uniform draw (`Config::first_trial`: x0, or the box's centre).
     covariance: Covariance,
+    first_sigma: Real,
+    first: Option<Vec<Real>>,
     live: Vec<Lineage>,
     // The index into `live` of the best tip.
     best: Option<usize>,
@@ -486,6 +495,8 @@ pub(crate) struct Open {
 impl PartialEq for Lineages {
     fn eq(&self, o: &Self) -> bool {
         self.covariance == o.covariance
+            && self.first_sigma == o.first_sigma
+            && self.first == o.first
             && self.live == o.live
             && self.best == o.best
             && self.next_id == o.next_id
@@ -501,20 +512,52 @@ impl PartialEq for Lineages {
     }
 }
 
+impl Default for Lineages {
+    /// Full C, and the first run's σ0 the restarts' [`SIGMA0`].
+    fn default() -> Self {
+        Lineages::new(Covariance::default(), SIGMA0, None)
+    }
+}
+
 impl Lineages {
-    /// No lineage yet; each run will have a C of this shape.
-    pub(crate) fn new(covariance: Covariance) -> Self {
+    /// No lineage yet; each run will have a C of this shape, and the first
+    /// σ0 = `first_sigma` and, once told, the founder `first` if given.
+    pub(crate) fn new(covariance: Covariance, first_sigma: Real, first: Option<Vec<Real>>) -> Self {
         Lineages {
             covariance,
-            ..Lineages::default()
+            first_sigma,
+            first,
+            live: Vec::new(),
+            best: None,
+            next_id: 0,
+            pending: VecDeque::new(),
+            founded: 0,
+            retired: 0,
+            started: 0,
+            doublings: 0,
+            spent: [0; 2],
+            probes: 0,
+            large_duplicates: 0,
+            done: VecDeque::new(),
+            scratch: Box::default(),
         }
     }
 
-    /// The shape of C of each run (checked against the configuration on
-    /// restore).
+    /// The shape of C of each run, the first run's σ0 and founder (checked
+    /// against the configuration on restore).
     #[cfg(feature = "serde")]
-    pub(crate) fn covariance(&self) -> Covariance {
-        self.covariance
+    pub(crate) fn options(&self) -> (Covariance, Real, Option<&[Real]>) {
+        (self.covariance, self.first_sigma, self.first.as_deref())
+    }
+
+    /// σ0 of the next run in the large regime: the first run's, or
+    /// [`SIGMA0`] for a restart.
+    fn sigma0(&self) -> Real {
+        if self.started == 0 {
+            self.first_sigma
+        } else {
+            SIGMA0
+        }
     }
 
     /// Lineages founded and retired so far.
@@ -534,7 +577,7 @@ impl Lineages {
                 match &l.run {
                     Some(run) => (run.sigma, run.lambda, l.reward, &run.mean[..]),
                     None => (
-                        SIGMA0,
+                        self.sigma0(),
                         default_population(l.tip.len()),
                         l.reward,
                         &l.tip[..],
@@ -860,7 +903,7 @@ impl Lineages {
             if !first {
                 self.doublings = (self.doublings + 1).min(MAX_DOUBLINGS);
             }
-            (base << self.doublings, SIGMA0)
+            (base << self.doublings, self.sigma0())
         } else {
             let u: Real = rng.random();
             let ratio = (base << self.doublings) as Real / (2.0 * base as Real);
@@ -1044,22 +1087,25 @@ impl Lineages {
         let (step, large) = (run.step(), run.large);
         // A large run searches beyond its founder's basin, and may pass a
         // mode on its way to a better one: it is no duplicate on the way.
+        let lin = &self.live[j];
         let duplicate = !converged
             && !large
             && step < DUPLICATE_SIGMA
-            && self.near_a_mode(j, DUPLICATE_STEPS * step, bounds);
+            && self.near_a_mode(&lin.tip, lin.reward, DUPLICATE_STEPS * step, bounds);
         if !(converged || duplicate || self.dominated(j, d)) {
             return false;
         }
-        if large && self.near_a_mode(j, DUPLICATE_SIGMA, bounds) {
+        // Where the run would be recorded, for a large one tested against
+        // the modes where the earlier runs converged.
+        let mode = self.live.swap_remove(j).converged(bounds);
+        if large && self.near_a_mode(&mode.0, mode.1, DUPLICATE_SIGMA, bounds) {
             self.large_duplicates += 1;
         }
-        let done = self.live.swap_remove(j);
         if converged {
             if self.done.len() == MAX_LIVE {
                 self.done.pop_front();
             }
-            self.done.push_back(done.converged(bounds));
+            self.done.push_back(mode);
         }
         self.retired += 1;
         self.rank();
@@ -1079,15 +1125,15 @@ impl Lineages {
             .any(|r| r > ceiling)
     }
 
-    /// Whether lineage `j`'s tip lies within `reach` (a fraction of each
-    /// width) of a converged mode's tip at least as good: for a small run,
-    /// [`DUPLICATE_STEPS`] of its steps (a duplicate); for a large one that
-    /// ended, [`DUPLICATE_SIGMA`] (see the module).
-    fn near_a_mode(&self, j: usize, reach: Real, bounds: &Bounds) -> bool {
-        let lin = &self.live[j];
+    /// Whether `point`, of reward `reward`, lies within `reach` (a fraction
+    /// of each width) of a converged mode at least as good: for a small
+    /// run's tip, [`DUPLICATE_STEPS`] of its steps (a duplicate); for the
+    /// mode of a large one that ended ([`Lineage::converged`]),
+    /// [`DUPLICATE_SIGMA`] (see the module).
+    fn near_a_mode(&self, point: &[Real], reward: Real, reach: Real, bounds: &Bounds) -> bool {
         self.done
             .iter()
-            .any(|(tip, r)| *r >= lin.reward && distance2(tip, &lin.tip, bounds) < reach * reach)
+            .any(|(mode, r)| *r >= reward && distance2(mode, point, bounds) < reach * reach)
     }
 
     /// A running lineage with room in its generation (fewer than 2λ told or
@@ -1121,11 +1167,20 @@ impl Lineages {
         self.best = self.best_where(|l| l.run.is_some());
     }
 
-    /// The founder the next run starts from: a waiting lineage drawn by the
-    /// rank of its tip with the CMA-ES log-rank weights ln(n + ½) − ln i,
-    /// so restarts favour what exploration found best without all starting
-    /// in the one basin where the best founders crowd.
+    /// The founder the next run starts from: for the first, the first trial
+    /// once told, when it is not a uniform draw (see the module); else a
+    /// waiting lineage drawn by the rank of its tip with the CMA-ES log-rank
+    /// weights ln(n + ½) − ln i, so restarts favour what exploration found
+    /// best without all starting in the one basin where the best founders
+    /// crowd.
     fn founder<R: Rng + ?Sized>(&self, rng: &mut R) -> Option<usize> {
+        // The first trial starts the first run, told alone or in a batch of
+        // draws.
+        if let (0, Some(first)) = (self.started, &self.first) {
+            if let Some(k) = self.live.iter().position(|l| l.tip == *first) {
+                return Some(k);
+            }
+        }
         let order = self.ranked();
         let n = order.len() as Real;
         let weight = |i: usize| real::log(n + 0.5) - real::log(i as Real + 1.0);
@@ -2078,7 +2133,7 @@ mod tests {
         let (d, goal, limit) = (10, -1e-8, 40_000);
         let b = Bounds::new(&[(-5.0, 5.0); 10]).unwrap();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-        let mut ls = Lineages::new(covariance);
+        let mut ls = Lineages::new(covariance, SIGMA0, None);
         let start = [3.0; 10];
         ls.told(&start, f(&start), &b);
         let mut xs = alloc::vec![0.0; 5 * d];
@@ -2446,7 +2501,7 @@ mod tests {
         // variance that is not positive, is refused.
         let b = Bounds::new(&[(-5.0, 5.0); 3]).unwrap();
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
-        let mut ls = Lineages::new(Covariance::Diagonal);
+        let mut ls = Lineages::new(Covariance::Diagonal, SIGMA0, None);
         ls.told(&[1.0, 2.0, 3.0], -14.0, &b);
         let mut x = [0.0; 3];
         for i in 0..300 {
@@ -2602,6 +2657,36 @@ mod tests {
         let mut forged = ls.clone();
         forged.large_duplicates = forged.retired + 1;
         assert!(ls.is_consistent(&b, u64::MAX) && !forged.is_consistent(&b, u64::MAX));
+    }
+
+    #[test]
+    fn a_large_run_is_a_duplicate_where_it_converged_not_at_its_tip() {
+        // The mode at 0.25 has converged. A large run from a founder at 0.9
+        // ends converged (its steps below TOL_X) with its mean at 0.25 and
+        // its tip still at 0.9: it found the mode again, and counts so.
+        let b = Bounds::new(&[(0.0, 1.0)]).unwrap();
+        let mut ls = converged_at(0.25, &b);
+        ls.spent = [0, 100];
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(6);
+        let mut run = ls.start(&mut rng, &[0.9]);
+        assert!(run.large);
+        let lambda = run.lambda as usize;
+        (run.mean, run.sigma) = (alloc::vec![0.25], 1e-15);
+        (run.rs, run.ys, run.norms) = (
+            alloc::vec![-1.0; lambda],
+            alloc::vec![0.0; lambda],
+            alloc::vec![0.0; lambda],
+        );
+        ls.live.push(Lineage {
+            id: 7,
+            tip: alloc::vec![0.9],
+            reward: -0.5,
+            run: Some(Box::new(run)),
+            probe: Probe::Passed(MAX_SIGMA),
+        });
+        assert!(ls.conclude(0, &b));
+        assert_eq!((ls.large_duplicates, ls.done.len()), (1, 2));
+        assert_eq!(ls.done[1].0, [0.25]);
     }
 
     #[test]

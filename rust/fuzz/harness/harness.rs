@@ -282,6 +282,19 @@ pub fn config(input: &mut Input<'_>) -> Option<Config> {
     if cfg.seed_value() & 1 == 1 {
         cfg = cfg.covariance(Covariance::Diagonal);
     }
+    // A quarter of them start at a corner of the box (x0); one in sixteen
+    // at a point beyond it, which the configuration refuses.
+    match cfg.seed_value() >> 1 & 15 {
+        0..=3 => {
+            let corner = cfg.bounds().low().to_vec();
+            cfg = cfg.x0(&corner);
+        }
+        4 => {
+            let beyond: Vec<Real> = cfg.bounds().high().iter().map(|h| h + 1.0).collect();
+            cfg = cfg.x0(&beyond);
+        }
+        _ => {}
+    }
     Some(cfg)
 }
 

@@ -25,6 +25,11 @@ use crate::options::{Options, ScheduleArg, TransformArg, Wrap};
 /// - n_explore=None: L, the initial phase of pure exploration; None is 1
 ///   with the lineages (their first trial, the box's centre, where the
 ///   first run starts), 10·d with the particle search.
+/// - x0=None: the first trial asked, shape (d,), inside the bounds: a start
+///   you know, such as a policy trained before. With the lineages the first
+///   run starts there once it is told (as CMA-ES from its x0); with
+///   n_explore it is the first of the initial draws. None is the box's
+///   centre with the lineages' default phase, a uniform draw otherwise.
 /// - p_explore=0.02: P_explore after the initial phase; or a callable
 ///   n -> probability (one Python call per ask); or a tuple ("constant", p),
 ///   ("initial", floor), ("linear", floor, over), ("exponential", floor, rate).
@@ -64,6 +69,10 @@ use crate::options::{Options, ScheduleArg, TransformArg, Wrap};
 ///   Ros & Hansen 2008: C and its factor 2d numbers a run, O(d) an ask), for
 ///   large d or few generations. Lineages only: refused with
 ///   search="particles".
+/// - sigma0=0.2: the first lineage's step size σ0, a fraction of each
+///   width in (0, 1]; the restarts keep 0.2 (and its BIPOP range). With x0,
+///   a small sigma0 searches near a start you trust while the restarts stay
+///   global. Lineages only: refused with search="particles".
 /// - maximize=True: False minimises costs; rewards and best are then costs.
 ///
 /// An option that does nothing with the others (beta without "exp", power
@@ -158,19 +167,20 @@ impl PyRlpf {
 impl PyRlpf {
     #[new]
     #[pyo3(signature = (
-        bounds, *, seed=None, n_explore=None, p_explore=None, eps0=None, decay=None,
+        bounds, *, seed=None, n_explore=None, x0=None, p_explore=None, eps0=None, decay=None,
         transform=None, beta=None, relative_beta=None, power=None, variant=None, resampling=None,
         capacity=None, ess_threshold=None, boundary=None, noise=None, noise_scale=None, search=None,
-        covariance=None, sharing=None, maximize=None
+        covariance=None, sigma0=None, sharing=None, maximize=None
     ))]
     #[pyo3(
-        text_signature = "(bounds, *, seed=None, n_explore=None, p_explore=0.02, eps0=None, decay=None, transform='exp', beta=20.0, relative_beta=True, power=2.0, variant='sis', resampling='systematic', capacity=None, ess_threshold=0.5, boundary='reflect', noise='gaussian', noise_scale='local', search='lineages', covariance='full', sharing=True, maximize=True)"
+        text_signature = "(bounds, *, seed=None, n_explore=None, x0=None, p_explore=0.02, eps0=None, decay=None, transform='exp', beta=20.0, relative_beta=True, power=2.0, variant='sis', resampling='systematic', capacity=None, ess_threshold=0.5, boundary='reflect', noise='gaussian', noise_scale='local', search='lineages', covariance='full', sigma0=0.2, sharing=True, maximize=True)"
     )]
     #[allow(clippy::too_many_arguments)]
     fn new<'py>(
         bounds: &Bound<'py, PyAny>,
         seed: Option<Bound<'py, PyAny>>,
         n_explore: Option<Bound<'py, PyAny>>,
+        x0: Option<Bound<'py, PyAny>>,
         p_explore: Option<ScheduleArg>,
         eps0: Option<Bound<'py, PyAny>>,
         decay: Option<f64>,
@@ -187,12 +197,14 @@ impl PyRlpf {
         noise_scale: Option<Wrap<rlpf::NoiseScale>>,
         search: Option<Wrap<rlpf::Search>>,
         covariance: Option<Wrap<rlpf::Covariance>>,
+        sigma0: Option<f64>,
         sharing: Option<bool>,
         maximize: Option<bool>,
     ) -> PyResult<Self> {
         let c = Options {
             seed,
             n_explore,
+            x0,
             p_explore,
             eps0,
             decay,
@@ -209,6 +221,7 @@ impl PyRlpf {
             noise_scale,
             search,
             covariance,
+            sigma0,
             sharing,
             maximize,
         }

@@ -248,6 +248,7 @@ impl<'a, 'py> FromPyObject<'a, 'py> for ScheduleArg {
 pub(crate) struct Options<'py> {
     pub(crate) seed: Option<Bound<'py, PyAny>>,
     pub(crate) n_explore: Option<Bound<'py, PyAny>>,
+    pub(crate) x0: Option<Bound<'py, PyAny>>,
     pub(crate) p_explore: Option<ScheduleArg>,
     pub(crate) eps0: Option<Bound<'py, PyAny>>,
     pub(crate) decay: Option<f64>,
@@ -264,6 +265,7 @@ pub(crate) struct Options<'py> {
     pub(crate) noise_scale: Option<Wrap<NoiseScale>>,
     pub(crate) search: Option<Wrap<Search>>,
     pub(crate) covariance: Option<Wrap<Covariance>>,
+    pub(crate) sigma0: Option<f64>,
     pub(crate) sharing: Option<bool>,
     pub(crate) maximize: Option<bool>,
 }
@@ -309,18 +311,38 @@ impl Options<'_> {
                 "{name} does nothing with search 'lineages', where each lineage adapts its own step size and shape: pass search='particles', or leave search out"
             )));
         }
+        // The options of the lineages' CMA-ES, refused with the particle search.
+        let lineage_options = [
+            self.covariance.as_ref().map(|Wrap(c)| {
+                let name = c.name().unwrap_or("?");
+                (
+                    format!("covariance='{name}'"),
+                    "the shape of each lineage's CMA-ES",
+                )
+            }),
+            self.sigma0.map(|s| {
+                (
+                    format!("sigma0={s:?}"),
+                    "the step size of the first lineage's CMA-ES",
+                )
+            }),
+        ];
+        if let (Search::Particles, Some((given, what))) =
+            (cfg.search_kind(), lineage_options.iter().flatten().next())
+        {
+            let chosen = match (search_given, noise) {
+                (false, Some(name)) => format!(" (chosen by {name})"),
+                _ => String::new(),
+            };
+            return Err(value_error(format!(
+                "{given} does nothing with search 'particles'{chosen}, which perturbs particles with a noise of its own (eps0, noise_scale): it is {what} (search='lineages')"
+            )));
+        }
         if let Some(Wrap(c)) = self.covariance {
-            if cfg.search_kind() == Search::Particles {
-                let chosen = match (search_given, noise) {
-                    (false, Some(name)) => format!(" (chosen by {name})"),
-                    _ => String::new(),
-                };
-                return Err(value_error(format!(
-                    "covariance='{}' does nothing with search 'particles'{chosen}, which perturbs particles with a noise of its own (eps0, noise_scale): it is the shape of each lineage's CMA-ES (search='lineages')",
-                    c.name().unwrap_or("?")
-                )));
-            }
             cfg = cfg.covariance(c);
+        }
+        if let Some(s) = self.sigma0 {
+            cfg = cfg.sigma0(s);
         }
         let d = cfg.bounds().dim();
         cfg = cfg.seed(match &self.seed {
@@ -329,6 +351,16 @@ impl Options<'_> {
         });
         if let Some(l) = &self.n_explore {
             cfg = cfg.n_explore(integer(l, "n_explore", 0)?);
+        }
+        if let Some(x) = &self.x0 {
+            let (x, shape) = floats(x, "x0")?;
+            if shape != [d] {
+                return Err(value_error(format!(
+                    "x0 must have shape ({d},), got shape {}",
+                    shape_str(&shape)
+                )));
+            }
+            cfg = cfg.x0(&x);
         }
         let mut p_callable = None;
         match self.p_explore {
@@ -546,6 +578,7 @@ pub(crate) fn defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     out.set_item("seed", &none)?;
     out.set_item("n_explore", &none)?;
     out.set_item("n_explore_per_dim", DEFAULT_EXPLORE_PER_DIM)?;
+    out.set_item("x0", &none)?;
     out.set_item("p_explore", floor)?;
     out.set_item("eps0", &none)?;
     out.set_item("eps0_fraction", DEFAULT_EPS0_FRACTION)?;
@@ -565,6 +598,7 @@ pub(crate) fn defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     out.set_item("noise_scale", cfg.noise_scale_kind().name())?;
     out.set_item("search", cfg.search_kind().name())?;
     out.set_item("covariance", cfg.covariance_kind().name())?;
+    out.set_item("sigma0", cfg.sigma0_value())?;
     out.set_item("sharing", DEFAULT_SHARING)?;
     out.set_item("maximize", cfg.maximizes())?;
     Ok(out)

@@ -109,13 +109,11 @@ impl Rlpf {
         self.particles.is_empty() || idle || v < p_explore
     }
 
-    /// Line 7: θ_n ~ U(Θ); the lineages' default first trial is the box's
-    /// centre instead, where the first run starts
-    /// ([`crate::Config::initial_length`], [`crate::lineage`]).
+    /// Line 7: θ_n ~ U(Θ); the first trial is `x0` instead when given, or
+    /// the lineages' default first trial, the box's centre, where the first
+    /// run starts ([`crate::Config::first_trial`], [`crate::lineage`]).
     fn explore(&mut self, theta: &mut [Real]) {
-        if self.trials == 1 && self.config.starts_at_centre() {
-            self.config.bounds.centre(theta);
-        } else {
+        if !(self.trials == 1 && self.config.first_trial(theta)) {
             self.config.bounds.sample_uniform(&mut self.rng, theta);
         }
     }

@@ -14,7 +14,7 @@ use alloc::vec::Vec;
 
 use crate::bounds::Bounds;
 use crate::error::{Error, Result};
-use crate::lineage::{Covariance, Search};
+use crate::lineage::{Covariance, Search, MAX_SIGMA, SIGMA0};
 use crate::local_scale::NoiseScale;
 use crate::noise::{Boundary, Noise, NoiseKind};
 use crate::resample::Resampling;
@@ -74,6 +74,8 @@ pub struct Config {
     pub(crate) bounds: Bounds,
     pub(crate) seed: u64,
     pub(crate) n_explore: Option<u64>,
+    pub(crate) x0: Option<Vec<Real>>,
+    pub(crate) sigma0: Real,
     pub(crate) schedule: Schedule,
     pub(crate) noise_kind: NoiseKind,
     pub(crate) eps0: Option<Vec<Real>>,
@@ -101,6 +103,8 @@ impl Config {
             bounds,
             seed: 0,
             n_explore: None,
+            x0: None,
+            sigma0: SIGMA0,
             schedule: Schedule::default(),
             noise_kind: NoiseKind::default(),
             eps0: None,
@@ -127,6 +131,26 @@ impl Config {
     /// [`Config::initial_length`]).
     pub fn n_explore(mut self, l: u64) -> Self {
         self.n_explore = Some(l);
+        self
+    }
+
+    /// θ_1, the first trial asked (default: see [`Config::first_trial`]): a
+    /// start the caller knows, such as a policy trained before. With the
+    /// lineages the first run starts there once it is told, as CMA-ES starts
+    /// from its x0; the other draws of its batch, or of an initial phase of
+    /// `n_explore` trials, found the restarts. It must have length d and lie
+    /// in the box.
+    pub fn x0(mut self, x0: &[Real]) -> Self {
+        self.x0 = Some(x0.to_vec());
+        self
+    }
+
+    /// σ0 of the lineages' first run, a fraction of each dimension's width
+    /// in (0, 1] (default [`SIGMA0`], which the restarts keep): with
+    /// [`Config::x0`] a small σ0 searches near a start the caller trusts,
+    /// while the restarts stay global. The particle search has no runs.
+    pub fn sigma0(mut self, sigma0: Real) -> Self {
+        self.sigma0 = sigma0;
         self
     }
 
@@ -259,9 +283,10 @@ impl Config {
         self.boundary
     }
 
-    /// L in use: as given (L uniform draws), or [`DEFAULT_EXPLORE_PER_DIM`]·d
-    /// with the particle search, and 1 with the lineages: their first trial,
-    /// the box's centre, where the first run starts (see [`crate::lineage`]);
+    /// L in use: as given (L uniform draws, the first of them [`Config::x0`]
+    /// when given), or [`DEFAULT_EXPLORE_PER_DIM`]·d with the particle
+    /// search, and 1 with the lineages: their first trial, `x0` or else the
+    /// box's centre, where the first run starts (see [`crate::lineage`]);
     /// exploration then founds the lineages of the restarts.
     pub fn initial_length(&self) -> u64 {
         self.n_explore.unwrap_or(match self.search {
@@ -270,10 +295,36 @@ impl Config {
         })
     }
 
-    /// Whether the first trial is the box's centre rather than a uniform
-    /// draw: the lineages' default initial phase ([`Config::initial_length`]).
-    pub(crate) fn starts_at_centre(&self) -> bool {
-        self.search == Search::Lineages && self.n_explore.is_none()
+    /// The first trial, when it is not a uniform draw, written into `out`
+    /// (length d): [`Config::x0`] if given, else with the lineages' default
+    /// initial phase the box's centre ([`Config::initial_length`]). False
+    /// when the first trial is a uniform draw, as in Algorithm 1. The
+    /// lineages' first run starts from it once told ([`crate::lineage`]).
+    pub(crate) fn first_trial(&self, out: &mut [Real]) -> bool {
+        if let Some(x0) = &self.x0 {
+            out.copy_from_slice(x0);
+        } else if self.search == Search::Lineages && self.n_explore.is_none() {
+            self.bounds.centre(out);
+        } else {
+            return false;
+        }
+        true
+    }
+
+    /// [`Config::first_trial`] as a new vector.
+    pub(crate) fn first_point(&self) -> Option<Vec<Real>> {
+        let mut point = alloc::vec![0.0; self.bounds.dim()];
+        self.first_trial(&mut point).then_some(point)
+    }
+
+    /// The first trial given ([`Config::x0`]), if any.
+    pub fn x0_value(&self) -> Option<&[Real]> {
+        self.x0.as_deref()
+    }
+
+    /// The first run's σ0 ([`Config::sigma0`]).
+    pub fn sigma0_value(&self) -> Real {
+        self.sigma0
     }
 
     /// Whether rewards are maximised.
@@ -357,11 +408,41 @@ impl Config {
 
     pub(crate) fn validate(&self) -> Result<()> {
         self.schedule.validate()?;
+        if let Some(x0) = &self.x0 {
+            let (b, d) = (&self.bounds, self.bounds.dim());
+            if x0.len() != d {
+                return Err(Error::Length {
+                    what: "x0",
+                    expected: d,
+                    got: x0.len(),
+                });
+            }
+            // Written so that NaN fails too.
+            let outside = (0..d).find(|&k| !(x0[k] >= b.low()[k] && x0[k] <= b.high()[k]));
+            if let Some(dim) = outside {
+                return Err(Error::OutOfBounds {
+                    name: "x0",
+                    dim,
+                    value: x0[dim],
+                    low: b.low()[dim],
+                    high: b.high()[dim],
+                });
+            }
+        }
         self.transform.validate()?;
         if self.covariance != Covariance::Full && self.search != Search::Lineages {
             return Err(Error::Unsupported {
                 what: "a diagonal covariance",
                 needs: "the lineage search",
+            });
+        }
+        // Checked with either search: a checkpoint's value must be one that
+        // could have been set.
+        if !(self.sigma0 > 0.0 && self.sigma0 <= MAX_SIGMA) {
+            return Err(Error::InvalidOption {
+                name: "sigma0",
+                value: self.sigma0,
+                expected: "in (0, 1], a fraction of each width",
             });
         }
         if let Variant::Sir { ess_threshold, .. } = self.variant {
@@ -401,6 +482,8 @@ mod tests {
             bounds,
             seed,
             n_explore,
+            x0,
+            sigma0,
             schedule,
             noise_kind,
             eps0,
@@ -418,6 +501,9 @@ mod tests {
         assert_eq!(bounds.dim(), 3);
         assert_eq!(seed, 0);
         assert_eq!(n_explore, None);
+        assert_eq!(x0, None);
+        assert_eq!(sigma0, SIGMA0);
+        assert_eq!(SIGMA0, 0.2);
         assert_eq!(
             schedule,
             Schedule::Initial {
@@ -501,5 +587,9 @@ mod tests {
         let diagonal = cfg().covariance(Covariance::Diagonal);
         assert!(diagonal.clone().validate().is_ok());
         assert!(diagonal.search(Search::Particles).validate().is_err());
+        for bad in [0.0, -0.1, 1.5, Real::NAN] {
+            assert!(cfg().sigma0(bad).validate().is_err(), "{bad}");
+        }
+        assert!(cfg().sigma0(1.0).validate().is_ok());
     }
 }

@@ -135,7 +135,8 @@ impl Rlpf {
             best: None,
             sir: config.is_sir().then(Sir::default),
             local: config.has_local_scales().then(LocalScales::default),
-            lineages: (config.search == Search::Lineages).then(|| Lineages::new(config.covariance)),
+            lineages: (config.search == Search::Lineages)
+                .then(|| Lineages::new(config.covariance, config.sigma0, config.first_point())),
             sharing: config.shares().then(Sharing::default),
             history: History::default(),
             scratch: Scratch::default(),

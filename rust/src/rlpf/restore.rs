@@ -74,11 +74,14 @@ impl Rlpf {
         let lineages = self.config.search_kind() == Search::Lineages;
         if self.lineages.is_some() != lineages
             || self.lineages.as_ref().is_some_and(|l| {
-                l.covariance() != self.config.covariance
+                let first = self.config.first_point();
+                l.options() != (self.config.covariance, self.config.sigma0, first.as_deref())
                     || !l.is_consistent(&self.config.bounds, self.told)
             })
         {
-            return bad("lineages do not match the search, the covariance or the bounds");
+            return bad(
+                "lineages do not match the search, the covariance, sigma0, the first trial or the bounds",
+            );
         }
         if self.sharing.is_some() != self.config.shares()
             || self
