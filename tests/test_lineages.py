@@ -121,11 +121,16 @@ def test_a_diagonal_run_is_reproducible_and_restores_exactly() -> None:
     ("options", "chosen"),
     [({"search": "particles"}, ""), ({"eps0": 0.1}, " (chosen by eps0)")],
 )
-def test_the_covariance_belongs_to_the_lineages(options: dict[str, Any], chosen: str) -> None:
+def test_the_covariance_and_sigma0_belong_to_the_lineages(
+    options: dict[str, Any], chosen: str
+) -> None:
     for covariance in ("full", "diagonal"):
         refused = f"covariance='{covariance}' does nothing with search 'particles'{chosen}"
         with pytest.raises(ValueError, match=re.escape(refused)):
             rlpf.RLPF([[0.0, 1.0]], seed=0, covariance=covariance, **options)
+    refused = f"sigma0=0.05 does nothing with search 'particles'{chosen}"
+    with pytest.raises(ValueError, match=re.escape(refused)):
+        rlpf.RLPF([[0.0, 1.0]], seed=0, sigma0=0.05, **options)
     with pytest.raises(ValueError, match="covariance must be one of 'full', 'diagonal', got 'sep'"):
         rlpf.RLPF([[0.0, 1.0]], seed=0, covariance="sep")
 

@@ -98,7 +98,7 @@
 //!   120 + ⌈30d/λ⌉ generations. Its tip stays a particle, and its share of
 //!   the effort passes to the next best lineage and to exploration, which
 //!   keeps founding new ones. The first run has λ0 = 4 + ⌊3 ln d⌋ and
-//!   σ0 = [`SIGMA0`], and its trials count as the small regime's, as pycma's
+//!   σ0 = [`crate::Config::sigma0`] (default [`SIGMA0`]), and its trials count as the small regime's, as pycma's
 //!   BIPOP counts them; then each start takes the regime that has spent fewer
 //!   trials so far (but see the duplicates below): the large one doubles λ
 //!   from λ0 at each of its starts (IPOP: Auger & Hansen 2005, the population
@@ -176,7 +176,8 @@
 //!   are below [`DUPLICATE_SIGMA`] of the width, retires without counting as
 //!   a mode: each mode is refined once. A large run does not (see the
 //!   restarts). At most [`MAX_LIVE`] lineages are live; a new one beyond
-//!   that displaces the worst.
+//!   that displaces the worst (but never the first trial before the first
+//!   run starts from it).
 //!
 //! A child is matched to its lineage through the θ it was asked with, as in
 //! [`crate::local_scale`].
@@ -337,11 +338,12 @@ impl Lineage {
     /// trap: a large run from a founder at 29.6 converged to the local peak
     /// at 22.5 with its tip at 29.87, and the founders beside the global
     /// optimum at 30 that came after were all retired by their probes.)
-    fn converged(&self, bounds: &Bounds) -> (Vec<Real>, Real) {
-        let Some(run) = (self.run.as_ref())
+    fn converged(self, bounds: &Bounds) -> (Vec<Real>, Real) {
+        let Some(run) = self
+            .run
             .filter(|r| distance2(&r.mean, &self.tip, bounds) > DUPLICATE_SIGMA * DUPLICATE_SIGMA)
         else {
-            return (self.tip.clone(), self.reward);
+            return (self.tip, self.reward);
         };
         // The history ends with the last generation's best and worst.
         let best = run.history.iter().rev().nth(1).copied();
@@ -993,16 +995,17 @@ impl Lineages {
         self.next_id += 1;
         self.founded += 1;
         if self.live.len() == MAX_LIVE {
-            // Keep the best MAX_LIVE: the new one displaces the worst, or is dropped.
-            let (worst, w) = self
-                .live
-                .iter()
-                .enumerate()
+            // Keep the best MAX_LIVE: the new one displaces the worst, or is
+            // dropped; but the first trial, until the first run starts from
+            // it, is neither displaced nor dropped.
+            let first = |tip: &[Real]| self.started == 0 && self.first.as_deref() == Some(tip);
+            let (worst, w) = (self.live.iter().enumerate())
+                .filter(|(_, l)| !first(&l.tip))
                 .min_by(|a, b| a.1.reward.total_cmp(&b.1.reward))
                 .map(|(i, l)| (i, l.reward))
                 .unwrap_or((0, Real::INFINITY));
             self.retired += 1;
-            if r <= w {
+            if r <= w && !first(theta) {
                 return;
             }
             self.live.swap_remove(worst);
@@ -1095,17 +1098,20 @@ impl Lineages {
         if !(converged || duplicate || self.dominated(j, d)) {
             return false;
         }
-        // Where the run would be recorded, for a large one tested against
-        // the modes where the earlier runs converged.
-        let mode = self.live.swap_remove(j).converged(bounds);
-        if large && self.near_a_mode(&mode.0, mode.1, DUPLICATE_SIGMA, bounds) {
-            self.large_duplicates += 1;
-        }
-        if converged {
-            if self.done.len() == MAX_LIVE {
-                self.done.pop_front();
+        let done = self.live.swap_remove(j);
+        if converged || large {
+            // Where the run would be recorded, for a large one tested against
+            // the modes where the earlier runs converged.
+            let mode = done.converged(bounds);
+            if large && self.near_a_mode(&mode.0, mode.1, DUPLICATE_SIGMA, bounds) {
+                self.large_duplicates += 1;
             }
-            self.done.push_back(mode);
+            if converged {
+                if self.done.len() == MAX_LIVE {
+                    self.done.pop_front();
+                }
+                self.done.push_back(mode);
+            }
         }
         self.retired += 1;
         self.rank();
@@ -2687,6 +2693,27 @@ mod tests {
         assert!(ls.conclude(0, &b));
         assert_eq!((ls.large_duplicates, ls.done.len()), (1, 2));
         assert_eq!(ls.done[1].0, [0.25]);
+    }
+
+    #[test]
+    fn the_first_trial_starts_the_first_run_among_more_founders_than_are_kept() {
+        // The first trial, the worst of 65 founders told before any run
+        // starts, is kept when the 65th displaces the worst, and the first
+        // run starts from it.
+        let b = Bounds::new(&[(0.0, 1.0)]).unwrap();
+        let mut ls = Lineages::new(Covariance::Full, SIGMA0, Some(alloc::vec![0.5]));
+        ls.told(&[0.5], -10.0, &b);
+        for i in 0..MAX_LIVE {
+            ls.told(&[i as Real / 100.0], i as Real, &b);
+        }
+        assert_eq!(ls.live.len(), MAX_LIVE);
+        assert!(ls.live.iter().any(|l| l.tip == [0.5]));
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+        ls.ask(&mut rng, &mut [0.0], &b, Boundary::Reflect, 1);
+        let started = ls.live.iter().find(|l| l.run.is_some()).unwrap();
+        assert_eq!(started.tip, [0.5]);
+        // Once it has started, the worst is displaced as before.
+        assert_eq!(ls.sigma0(), SIGMA0);
     }
 
     #[test]

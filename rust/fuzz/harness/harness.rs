@@ -290,10 +290,17 @@ pub fn config(input: &mut Input<'_>) -> Option<Config> {
             cfg = cfg.x0(&corner);
         }
         4 => {
-            let beyond: Vec<Real> = cfg.bounds().high().iter().map(|h| h + 1.0).collect();
+            let b = cfg.bounds();
+            let beyond: Vec<Real> = (b.high().iter().zip(b.low()))
+                .map(|(h, l)| h + (h - l))
+                .collect();
             cfg = cfg.x0(&beyond);
         }
         _ => {}
+    }
+    // And a quarter of them take a small first step.
+    if cfg.seed_value() >> 5 & 3 == 0 {
+        cfg = cfg.sigma0(0.01);
     }
     Some(cfg)
 }

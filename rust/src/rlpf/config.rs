@@ -134,8 +134,9 @@ impl Config {
         self
     }
 
-    /// θ_1, the first trial asked (default: see [`Config::first_trial`]): a
-    /// start the caller knows, such as a policy trained before. With the
+    /// θ_1, the first trial asked (default: the box's centre with the
+    /// lineages' default initial phase, else a uniform draw): a start the
+    /// caller knows, such as a policy trained before. With the
     /// lineages the first run starts there once it is told, as CMA-ES starts
     /// from its x0; the other draws of its batch, or of an initial phase of
     /// `n_explore` trials, found the restarts. It must have length d and lie

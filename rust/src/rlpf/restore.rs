@@ -405,6 +405,36 @@ mod tests {
     }
 
     #[test]
+    fn a_first_trial_or_sigma0_other_than_the_lineages_is_refused() {
+        // As `forged`, but a decoded run has no Cholesky factor until restore
+        // derives it, so the decoded state is not compared first.
+        fn forged(opt: &Rlpf, edit: impl FnOnce(&mut Rlpf)) -> Result<Rlpf> {
+            let mut state: Rlpf = postcard::from_bytes(&opt.to_bytes()[HEADER..]).unwrap();
+            edit(&mut state);
+            Rlpf::from_bytes(&state.to_bytes())
+        }
+        let lineages = Config::new(&[(-1.0, 1.0), (-1.0, 1.0)]).unwrap().seed(5);
+        let opt = run(lineages.clone().x0(&[0.5, 0.5]).sigma0(0.05), 30);
+        assert_eq!(forged(&opt, |_| {}).unwrap(), opt);
+        keeps_working(opt.clone());
+        let edits: [fn(&mut Rlpf); 5] = [
+            |s| s.config.x0 = None,
+            |s| s.config.x0 = Some(alloc::vec![0.5, -0.5]),
+            |s| s.config.x0 = Some(alloc::vec![0.5, 0.5, 0.5]),
+            |s| s.config.x0 = Some(alloc::vec![0.5, 2.0]),
+            |s| s.config.sigma0 = 0.2,
+        ];
+        for (i, edit) in edits.into_iter().enumerate() {
+            assert!(refused(forged(&opt, edit)), "edit {i}");
+        }
+        // Without x0 the lineages keep the centre, which an x0 there matches
+        // but an explicit initial phase (no first trial) does not.
+        let centre = run(lineages, 30);
+        assert!(forged(&centre, |s| s.config.x0 = Some(alloc::vec![0.0, 0.0])).is_ok());
+        assert!(refused(forged(&centre, |s| s.config.n_explore = Some(1))));
+    }
+
+    #[test]
     fn a_cdf_offset_moved_against_the_prefix_sums_is_recomputed() {
         for c in [
             cfg().transform(Transform::Shift),
