@@ -80,6 +80,7 @@ def test_the_readme_table_agrees() -> None:
         "boundary": f'`"{d["boundary"]}"`',
         "search": f'`"{d["search"]}"`',
         "covariance": f'`"{d["covariance"]}"`',
+        "sigma0": f"{d['sigma0']:g} of each width",
         "variant": f'`"{d["variant"]}"`',
     }
     assert d["relative_beta"] is True
@@ -115,8 +116,8 @@ def test_the_spelled_out_particle_defaults_are_its_defaults(seed: int) -> None:
     d = rlpf.DEFAULTS
     noise = {name: d[name] for name in ("eps0", "decay", "noise", "noise_scale")}
     implicit = rlpf.RLPF(UNIT2, seed=seed, search="particles")
-    # The lineages' covariance is refused with the particle search.
-    lineages_only = {"covariance"}
+    # The lineages' covariance and first step are refused with the particle search.
+    lineages_only = {"covariance", "sigma0"}
     spelled_out = {k: v for k, v in explicit_defaults().items() if k not in lineages_only}
     explicit = rlpf.RLPF(UNIT2, seed=seed, **{**spelled_out, **noise, "search": "particles"})
     # The noise options given without a search choose the particle search.

@@ -92,8 +92,8 @@ def run_block(marker: str) -> tuple[dict[str, Any], list[str]]:
 def test_readme_stop_rules(monkeypatch: pytest.MonkeyPatch) -> None:
     ns, printed = run_block("callbacks=[watch]")
     res = ns["res"]
-    assert printed[0] == "True target=0.0001 reached after 149 trials"
-    assert res.success and res.fun < 1e-4 and res.nfev == 149
+    assert printed[0] == "True target=0.0001 reached after 181 trials"
+    assert res.success and res.fun < 1e-4 and res.nfev == 181
 
 
 def test_readme_search_space(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -129,7 +129,7 @@ def test_readme_plots(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
 
 def test_readme_vector_episodes() -> None:
     ns, printed = run_block("vectorized=True, seed=0)")
-    assert printed == ["96 98.5"]
+    assert printed == ["96 99.0"]
     assert ns["ret"].vector is True
 
 

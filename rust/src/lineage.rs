@@ -38,7 +38,7 @@
 //!   Exploration founds the lineages of the restarts. (Started from a
 //!   founder drawn by rank among λ0 uniform draws, the restarts' rule, the
 //!   first run needed 162 episodes of CartPole-v1 to reach 500, median of 100
-//!   seeds, against 128 from the centre and CMA-ES's 100; bbob at 1000·d in
+//!   seeds, against 130 from the centre and CMA-ES's 100; bbob at 1000·d in
 //!   batches of 10, three seeds × 15 instances, reached 0.825 / 0.754 /
 //!   0.686 / 0.622 / 0.543 at d = 2 / 3 / 5 / 10 / 20 against 0.829 / 0.759
 //!   / 0.698 / 0.631 / 0.555 from the centre, and at d = 20 f15–f19 0.282
