@@ -33,6 +33,17 @@ def minimise(f: Any, d: int, trials: int, seed: int, **options: Any) -> rlpf.RLP
     return opt
 
 
+def trials_to_1e_8(f: Any, d: int, budget: int, seed: int, **options: Any) -> int:
+    """Trials in batches of 10 until the best of f on [-5, 5]^d is below 1e-8; budget if never."""
+    opt = rlpf.RLPF([[-5.0, 5.0]] * d, seed=seed, maximize=False, **options)
+    for n in range(1, budget // 10 + 1):
+        x = opt.ask(10)
+        opt.tell(x, f(x))
+        if opt.best[1] < 1e-8:
+            return 10 * n
+    return budget
+
+
 @pytest.mark.parametrize("seed", SEEDS)
 def test_the_sphere_to_1e_8(seed: int) -> None:
     opt = minimise(sphere, 5, 2000, seed)
@@ -93,16 +104,10 @@ def test_a_diagonal_covariance_on_a_separable_ellipsoid(seed: int) -> None:
     # Its axes are the coordinates': the diagonal C's variances, learned (d + 2)/3 times as fast,
     # reach 1e-8 in about half the trials of the full C (at d = 10: 1890-2320 against 4080-4470,
     # a ratio of 0.45-0.56, on seeds 0-9; the margin asks for less than 0.7).
-    def trials_to_1e_8(**options: Any) -> int:
-        opt = rlpf.RLPF([[-5.0, 5.0]] * 10, seed=seed, maximize=False, **options)
-        for n in range(1, 1001):
-            x = opt.ask(10)
-            opt.tell(x, ellipsoid(x))
-            if opt.best[1] < 1e-8:
-                return 10 * n
-        return 10_000
+    def trials(**options: Any) -> int:
+        return trials_to_1e_8(ellipsoid, 10, 10_000, seed, **options)
 
-    diagonal, full = trials_to_1e_8(covariance="diagonal"), trials_to_1e_8()
+    diagonal, full = trials(covariance="diagonal"), trials()
     assert diagonal < 0.7 * full, (diagonal, full)
 
 
@@ -310,17 +315,8 @@ def test_a_start_near_the_optimum_with_a_small_sigma0_is_faster(seed: int) -> No
     # A start the caller trusts (0.1 from the optimum in each coordinate) with
     # σ0 = 1% of the width: measured 540–610 trials to 1e-8 over seeds 0–5,
     # against 710–860 from the centre with the default σ0.
-    def trials_to_1e_8(**options: Any) -> int:
-        opt = rlpf.RLPF([[-5.0, 5.0]] * 5, seed=seed, maximize=False, **options)
-        for i in range(1, 301):
-            x = opt.ask(10)
-            opt.tell(x, sphere(x))
-            if opt.best[1] < 1e-8:
-                return 10 * i
-        return 3000
-
-    warm = trials_to_1e_8(x0=[1.4] * 5, sigma0=0.01)
-    assert warm < 0.85 * trials_to_1e_8()
+    warm = trials_to_1e_8(sphere, 5, 3000, seed, x0=[1.4] * 5, sigma0=0.01)
+    assert warm < 0.85 * trials_to_1e_8(sphere, 5, 3000, seed)
 
 
 def test_the_first_trial_is_the_centre_of_the_box() -> None:

@@ -410,7 +410,7 @@ impl Config {
     pub(crate) fn validate(&self) -> Result<()> {
         self.schedule.validate()?;
         if let Some(x0) = &self.x0 {
-            let (b, d) = (&self.bounds, self.bounds.dim());
+            let d = self.bounds.dim();
             if x0.len() != d {
                 return Err(Error::Length {
                     what: "x0",
@@ -418,17 +418,23 @@ impl Config {
                     got: x0.len(),
                 });
             }
-            // Written so that NaN fails too.
-            let outside = (0..d).find(|&k| !(x0[k] >= b.low()[k] && x0[k] <= b.high()[k]));
-            if let Some(dim) = outside {
-                return Err(Error::OutOfBounds {
+            // The test every told θ passes, named for the option.
+            self.bounds.check(None, x0).map_err(|e| match e {
+                Error::ThetaOutOfBounds {
+                    dim,
+                    value,
+                    low,
+                    high,
+                    ..
+                } => Error::OutOfBounds {
                     name: "x0",
                     dim,
-                    value: x0[dim],
-                    low: b.low()[dim],
-                    high: b.high()[dim],
-                });
-            }
+                    value,
+                    low,
+                    high,
+                },
+                e => e,
+            })?;
         }
         self.transform.validate()?;
         if self.covariance != Covariance::Full && self.search != Search::Lineages {
