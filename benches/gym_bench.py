@@ -40,7 +40,10 @@ Methods:
   at the centre is worth to CMA-ES;
 - random: θ uniform in the box.
 
-The table of medians over seeds is printed, and written as Markdown and JSON.
+The table of medians over seeds is printed, and written as Markdown and JSON,
+each median with its 95% percentile-bootstrap interval (10,000 resamples of
+the seeds): two methods whose intervals overlap widely are not told apart by
+that many seeds.
 """
 
 from __future__ import annotations
@@ -217,6 +220,28 @@ def _median_or_none(values: list[int | None]) -> float | None:
     return None if not np.isfinite(m) else float(m)
 
 
+# A percentile bootstrap of each median: how far it can move with other
+# seeds, so that two methods' medians are compared with their spread.
+BOOTSTRAP_RESAMPLES = 10_000
+
+
+def median_ci(values: list[float | None], level: float = 0.95) -> tuple[float, float]:
+    """The percentile-bootstrap interval of the median (a fixed resampling seed).
+
+    ``None`` (an unreached target) counts as +inf, as in the median itself, so
+    an interval whose end is inf says at least half the resampled runs never
+    reach. The ends are order statistics of the resampled medians, never
+    interpolated, so an infinite one stays infinite.
+    """
+    x = np.array([np.inf if v is None else float(v) for v in values])
+    rng = np.random.default_rng(0)
+    medians = np.sort(np.median(x[rng.integers(0, len(x), (BOOTSTRAP_RESAMPLES, len(x)))], axis=1))
+    tail = (1.0 - level) / 2.0
+    lo = medians[int(np.floor(tail * (BOOTSTRAP_RESAMPLES - 1)))]
+    hi = medians[int(np.ceil((1.0 - tail) * (BOOTSTRAP_RESAMPLES - 1)))]
+    return float(lo), float(hi)
+
+
 def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     out = []
     for env in dict.fromkeys(r["env"] for r in rows):
@@ -234,8 +259,10 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                     "budget": runs[0]["episodes"],
                     "median_final_return": float(statistics.median(finals)),
                     "iqr_final_return": [float(q) for q in np.percentile(finals, [25, 75])],
+                    "ci_final_return": list(median_ci(finals)),
                     "reached": sum(h is not None for h in hits),
                     "median_episodes_to_target": _median_or_none(hits),
+                    "ci_episodes_to_target": list(median_ci(hits)),
                     "median_wall_s": float(statistics.median(r["wall_s"] for r in runs)),
                     "median_optimizer_s": float(statistics.median(r["optimizer_s"] for r in runs)),
                 }
@@ -246,7 +273,7 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 def markdown(summary: list[dict[str, Any]]) -> str:
     lines = [
         "| environment (target) | policy, d | episodes | method | median final return "
-        "[IQR] | reached target | median episodes to target |",
+        "[IQR] (95% CI) | reached target | median episodes to target (95% CI) |",
         "|---|---|---|---|---|---|---|",
     ]
     for s in summary:
@@ -254,13 +281,21 @@ def markdown(summary: list[dict[str, Any]]) -> str:
         policy = rlpf.rl.Policy.for_env(cfg.env, hidden=cfg.hidden, squash=cfg.squash)
         kind = "linear" if not cfg.hidden else f"MLP {cfg.hidden}"
         lo, hi = s["iqr_final_return"]
+        ci_lo, ci_hi = s["ci_final_return"]
         hit = s["median_episodes_to_target"]
+        hit_lo, hit_hi = (_episodes(v) for v in s["ci_episodes_to_target"])
         lines.append(
             f"| {s['env']} ({cfg.target:g}) | {kind}, {policy.dim} | {s['budget']} | "
-            f"{s['method']} | {s['median_final_return']:.1f} [{lo:.1f}, {hi:.1f}] | "
-            f"{s['reached']}/{s['seeds']} | {'not reached' if hit is None else f'{hit:.0f}'} |"
+            f"{s['method']} | {s['median_final_return']:.1f} [{lo:.1f}, {hi:.1f}] "
+            f"({ci_lo:.1f}, {ci_hi:.1f}) | {s['reached']}/{s['seeds']} | "
+            f"{_episodes(hit)} ({hit_lo}, {hit_hi}) |"
         )
     return "\n".join(lines)
+
+
+def _episodes(value: float | None) -> str:
+    """A median number of episodes, or "not reached" (None or inf)."""
+    return "not reached" if value is None or not np.isfinite(value) else f"{value:.0f}"
 
 
 def _commit() -> str | None:
