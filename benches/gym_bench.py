@@ -262,7 +262,10 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                     "ci_final_return": list(median_ci(finals)),
                     "reached": sum(h is not None for h in hits),
                     "median_episodes_to_target": _median_or_none(hits),
-                    "ci_episodes_to_target": list(median_ci(hits)),
+                    # JSON has no inf: an end never reached is null.
+                    "ci_episodes_to_target": [
+                        float(v) if np.isfinite(v) else None for v in median_ci(hits)
+                    ],
                     "median_wall_s": float(statistics.median(r["wall_s"] for r in runs)),
                     "median_optimizer_s": float(statistics.median(r["optimizer_s"] for r in runs)),
                 }

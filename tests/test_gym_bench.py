@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import json
 import statistics
 import sys
 from pathlib import Path
@@ -65,12 +66,13 @@ def test_the_table_shows_each_median_with_its_interval(gym_bench):
     (summary,) = gym_bench.summarise(runs)
     assert summary["median_episodes_to_target"] == 165.0
     lo, hi = summary["ci_episodes_to_target"]
-    assert lo <= 165.0 <= hi
+    assert lo is not None and lo <= 165.0 and (hi is None or 165.0 <= hi)
     row = gym_bench.markdown([summary]).splitlines()[-1]
     assert f"| 165 ({lo:.0f}, {_episodes(hi)}) |" in row
     assert "| 9/10 |" in row
+    json.dumps(summary, allow_nan=False)  # strict JSON: no inf
     assert "495.5 [" in row
 
 
-def _episodes(value: float) -> str:
-    return "not reached" if not np.isfinite(value) else f"{value:.0f}"
+def _episodes(value: float | None) -> str:
+    return "not reached" if value is None else f"{value:.0f}"
