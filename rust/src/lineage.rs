@@ -87,8 +87,22 @@
 //!   d = 20 against the full C's 0.624, but 0.208 of the ill-conditioned
 //!   ones' against 0.870, whose axes are rotated; on Pendulum-v1's MLP (d =
 //!   41, 1000 trials, about 60 generations) its runs reach the swing-up in 9
-//!   of 10 seeds against 6 (`benches/results/bbob/covariance`,
-//!   `benches/results/gym_bench.md`). So C is full by default.
+//!   of 10 seeds against 6, and in 22 of 30 against 17
+//!   (`benches/results/bbob/covariance`, `benches/results/gym_bench.md`,
+//!   `gym_pendulum_30.md`). So C is full by default. (A full C with
+//!   diagonal acceleration, after dd-CMA-ES, Akimoto & Hansen 2020: C =
+//!   D·R·D, the scales D learned at sep-CMA-ES's rates, R by the full C's
+//!   update and kept a correlation matrix. One trial per ask, seeds 0–2, it
+//!   reached 10⁻⁸ on the separable 10-D ellipsoid in 2,300–2,500 trials
+//!   instead of 4,000–4,300, and on the rotated one in 3,900–4,500 as
+//!   before. But bbob at 1000·d, three seeds × 15 instances, fell from
+//!   0.829 / 0.759 / 0.698 / 0.631 / 0.555 at d = 2 / 3 / 5 / 10 / 20 to
+//!   0.819 / 0.757 / 0.691 / 0.616 / 0.542, f15–f19 at d = 10 from 0.380
+//!   to 0.328, below CMA-ES IPOP's 0.356: on rugged functions the scales
+//!   shrink early. With it in the first run alone: 0.831 / 0.755 / 0.691 /
+//!   0.620 / 0.543. CartPole-v1 needed 117 episodes over 100 seeds instead
+//!   of 130, and Acrobot-v1 reached −147 over 30 seeds instead of −149,
+//!   both within the seeds' intervals.)
 //! - **Restarts** (BIPOP, Hansen 2009, "Benchmarking a BI-population CMA-ES
 //!   on the BBOB-2009 function testbed"). A lineage retires when its step
 //!   has collapsed (σ times the longest axis of C below [`TOL_X`] of the
