@@ -22,7 +22,7 @@
 //! | ε_n, lines 18–19 | [`noise`]; a per-particle scale in [`local_scale`] |
 //! | lines 14–19 with a CMA-ES per lineage (the default search) | [`lineage`] |
 //! | SIR resampling, section 5 | [`resample`] |
-//! | the loop, ask/tell | [`rlpf`](crate::rlpf) |
+//! | the loop, ask/tell | [`rlpf`] |
 //! | the distinct optima found | [`modes`] |
 //!
 //! # Example

@@ -68,7 +68,7 @@
 //!   trap, whose two optima are its bounds, had 0.96 of them found over 40
 //!   seeds instead of all, and 0.950 after the shift of the restarts below,
 //!   until a converged run's mode was recorded where the run converged
-//!   rather than at its tip ([`Lineage::converged`]): all of them since.) When
+//!   rather than at its tip (`Lineage::converged`): all of them since.) When
 //!   every draw leaves the box, as for a mean against a bound in several
 //!   coordinates, the last is reflected, and x
 //!   is the sample itself (the ask keeps it), so a mean against a bound is

@@ -1,12 +1,11 @@
 //! Algorithm 1 (RLPF) as an ask/tell object.
 //!
 //! `ask` is lines 4–20 (choose exploration or particle-filter sampling and
-//! produce θ_n; [`ask`](self::ask)), the caller runs the trial (lines 21–22),
-//! `tell` is lines 23–25 (add the particle; [`tell`](self::tell)). The SIR
-//! variant adds a resampling step after `tell` (section 5;
-//! [`sir`](self::sir)). The options and their defaults are in
-//! [`config`](self::config); the checks of a restored state in
-//! [`restore`](self::restore).
+//! produce θ_n; `rlpf/ask.rs`), the caller runs the trial (lines 21–22),
+//! `tell` is lines 23–25 (add the particle; `rlpf/tell.rs`). The SIR
+//! variant adds a resampling step after `tell` (section 5; `rlpf/sir.rs`).
+//! The options and their defaults are in [`config`]; the checks of a
+//! restored state in `rlpf/restore.rs`.
 //!
 //! # Example: the embedded loop
 //! A fixed `capacity` bounds memory; `ask_into` and `tell` allocate nothing
