@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import os
+import sys
 from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager, contextmanager
+from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -17,6 +21,24 @@ from numpy.typing import NDArray
 # (the first call of a compiled extension can be slow on a busy machine).
 settings.register_profile("rlpf", deadline=None, derandomize=True, max_examples=25)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "rlpf"))
+
+BENCHES = Path(__file__).resolve().parents[1] / "benches"
+
+
+def _load_bench(script: str, name: str) -> ModuleType:
+    """A script of benches/ (no package) imported as the module `name`."""
+    spec = importlib.util.spec_from_file_location(name, BENCHES / script)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # dataclasses and pickling look the module up
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="session")
+def load_bench() -> Callable[[str, str], ModuleType]:
+    """`load_bench("bbob.py", "bbob_bench")`: a benchmark script as a module."""
+    return _load_bench
 
 
 def _value_forms(value: object) -> list[str]:

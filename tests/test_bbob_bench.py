@@ -2,26 +2,16 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-
 
 @pytest.fixture(scope="module")
-def bbob():
-    spec = importlib.util.spec_from_file_location("bbob_bench", ROOT / "benches" / "bbob.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["bbob_bench"] = module
-    spec.loader.exec_module(module)
-    return module
+def bbob(load_bench):
+    return load_bench("bbob.py", "bbob_bench")
 
 
 @pytest.fixture(scope="module")

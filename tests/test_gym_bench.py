@@ -2,26 +2,16 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import statistics
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-
 
 @pytest.fixture(scope="module")
-def gym_bench():
-    spec = importlib.util.spec_from_file_location("gym_bench", ROOT / "benches" / "gym_bench.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["gym_bench"] = module
-    spec.loader.exec_module(module)
-    return module
+def gym_bench(load_bench):
+    return load_bench("gym_bench.py", "gym_bench")
 
 
 def test_the_interval_holds_the_median_and_narrows_with_more_seeds(gym_bench):
